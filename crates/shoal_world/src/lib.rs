@@ -1,0 +1,10 @@
+//! shoal's file formats: TOML frame files (one camera, one pattern, water, sensor, pose), vehicle
+//! files and world files, their validation and their presets. Every error names the file, the
+//! line and the key, and says what to change (see [`diag`]).
+
+pub mod diag;
+pub mod frame;
+pub mod vehicle;
+pub mod world;
+
+pub use diag::{SchemaError, SourceFile};
