@@ -1,0 +1,139 @@
+//! Guidance, relative-pose filtering, formation and docking controllers for shoal's AUVs.
+//!
+//! Pure math, no I/O: time is always a parameter (`t`, `dt`), units are SI, angles radians,
+//! frames as in `design.md` (world / navigation frame NED, body forward-right-down, camera as
+//! OpenCV). Controllers never see ground truth: they act on the vehicle's own onboard navigation
+//! ([`Navigation`]: depth sensor, compass/AHRS, DVL, gyros) and on the filtered relative estimate
+//! of the vehicle or station they watch ([`TrackOutput`] from [`RelativePoseFilter`], fed with
+//! the VIOVG estimator's `camera_from_pattern`, the paper's Eq. 1).
+//!
+//! How the parts fit (the sim calls them in this order each control step):
+//!
+//! 1. For every (watcher, target) pair the sim owns a [`RelativePoseFilter`]. Each step it calls
+//!    [`RelativePoseFilter::propagate`] with the watcher's own navigation, then
+//!    [`RelativePoseFilter::update`] with every estimate that became available (stamped with its
+//!    capture time; late and out-of-order arrivals are handled), then reads
+//!    [`RelativePoseFilter::output`].
+//! 2. It calls [`Controller::step`] of the vehicle's controller ([`LeaderController`],
+//!    [`FormationFollower`], [`DockingController`] or a custom one) with a [`ControlInput`]
+//!    and applies the returned [`ActuatorCommand`]; the [`ControlStatus`] goes to the recorder.
+//!
+//! Modules:
+//! - [`nav`]: the vehicle's own navigation solution.
+//! - [`pid`]: PID with derivative on measurement, output limits and anti-windup.
+//! - [`filter`]: the relative-pose error-state EKF with gating, delay handling and track state.
+//! - [`guidance`]: waypoints, lawnmower patterns, (integral) line-of-sight path following
+//!   (Fossen 2011, ch. 10).
+//! - [`actuator`]: actuator commands, thruster configuration and pseudo-inverse allocation.
+//! - [`autopilot`]: speed/heading/depth loops for torpedo vehicles and a wrench controller for
+//!   fully actuated ones, behind one [`Autopilot`] enum driven by a [`Demand`].
+//! - [`safety`]: lost-track safe behaviour (coast, hold, search) and the minimum-separation guard.
+//! - [`formation`], [`docking`], [`leader`]: the three controllers; [`controller`]: the trait.
+
+pub mod actuator;
+pub mod autopilot;
+pub mod controller;
+pub mod docking;
+pub mod filter;
+pub mod formation;
+pub mod guidance;
+pub mod leader;
+pub mod nav;
+pub mod pid;
+pub mod safety;
+
+pub use actuator::{ActuatorCommand, ThrustCurve, ThrusterAllocator, ThrusterConfig};
+pub use autopilot::{
+    Autopilot, Demand, FullyActuatedAutopilot, FullyActuatedParams, TorpedoAutopilot, TorpedoParams,
+};
+
+pub use nav::Navigation;
+pub use pid::{Pid, PidParams};
+
+/// Why a controller or filter could not be built or used. Every variant names the parameter and
+/// what to change.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// A parameter is NaN or infinite.
+    #[error("{what} is not finite; give a finite number")]
+    NonFinite { what: String },
+    /// A parameter is out of its allowed range.
+    #[error("{what} = {value}: {message}")]
+    OutOfRange {
+        what: String,
+        value: f64,
+        message: String,
+    },
+    /// Something else about the set-up is unusable.
+    #[error("{what}: {message}")]
+    Invalid { what: String, message: String },
+}
+
+/// Check that `value` is finite and inside `[min, max]`.
+pub(crate) fn check_range(what: &str, value: f64, min: f64, max: f64) -> Result<(), ControlError> {
+    if !value.is_finite() {
+        return Err(ControlError::NonFinite { what: what.into() });
+    }
+    if value < min || value > max {
+        return Err(ControlError::OutOfRange {
+            what: what.into(),
+            value,
+            message: format!("must lie in [{min}, {max}]"),
+        });
+    }
+    Ok(())
+}
+
+/// Check that `value` is finite and strictly positive.
+pub(crate) fn check_positive(what: &str, value: f64) -> Result<(), ControlError> {
+    if !value.is_finite() {
+        return Err(ControlError::NonFinite { what: what.into() });
+    }
+    if value <= 0.0 {
+        return Err(ControlError::OutOfRange {
+            what: what.into(),
+            value,
+            message: "must be > 0".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Wrap an angle to `(-π, π]`, radians.
+#[must_use]
+pub fn wrap_angle(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let mut w = a.rem_euclid(two_pi);
+    if w > std::f64::consts::PI {
+        w -= two_pi;
+    }
+    w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use std::f64::consts::PI;
+
+    /// Angles wrap into (−π, π] and keep their direction.
+    #[test]
+    fn wrap_angle_range() {
+        assert_relative_eq!(wrap_angle(3.0 * PI), PI, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(-PI), PI, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(0.1 - 4.0 * PI), 0.1, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(-0.1), -0.1, epsilon = 1e-15);
+    }
+
+    /// Range checks refuse NaN and out-of-range values with a message naming the parameter.
+    #[test]
+    fn checks_name_the_parameter() {
+        let e = check_positive("pid.kp", -1.0).unwrap_err();
+        assert!(e.to_string().contains("pid.kp"));
+        assert!(check_range("x", f64::NAN, 0.0, 1.0).is_err());
+        assert!(check_range("x", 0.5, 0.0, 1.0).is_ok());
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod testsim;

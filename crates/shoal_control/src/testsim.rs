@@ -1,0 +1,149 @@
+//! Tiny vehicle models for the unit tests only (not a hydrodynamic model): a torpedo vehicle with
+//! unicycle kinematics in the horizontal plane, first-order speed and yaw-rate responses to
+//! propeller and rudder, and a second-order pitch response with restoring, plus a holonomic
+//! vehicle with mass, quadratic damping and yaw inertia driven by the thrust allocator's wrench.
+//! Both are integrated with explicit Euler at the test's step. Their numbers are REMUS-100 /
+//! BlueROV2-Heavy-like but deliberately differ from the autopilot's feed-forward.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::actuator::{ActuatorCommand, ThrusterAllocator, ThrusterConfig};
+use crate::nav::Navigation;
+
+/// Torpedo-vehicle test model.
+#[derive(Debug, Clone, Copy)]
+pub struct Torpedo {
+    pub pos: Vector3<f64>,
+    pub yaw: f64,
+    pub pitch: f64,
+    pub u: f64,
+    pub r: f64,
+    pub q: f64,
+    /// Water current, NED m/s.
+    pub current: Vector3<f64>,
+}
+
+impl Torpedo {
+    pub fn new(pos: Vector3<f64>, yaw: f64, u: f64) -> Self {
+        Self {
+            pos,
+            yaw,
+            pitch: 0.0,
+            u,
+            r: 0.0,
+            q: 0.0,
+            current: Vector3::zeros(),
+        }
+    }
+
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_euler_angles(0.0, self.pitch, self.yaw)
+    }
+
+    /// Over-ground velocity, NED.
+    pub fn velocity_nav(&self) -> Vector3<f64> {
+        self.attitude() * Vector3::new(self.u, 0.0, 0.0) + self.current
+    }
+
+    /// What the vehicle's own sensors would report (perfect sensors).
+    pub fn nav(&self) -> Navigation {
+        let att = self.attitude();
+        Navigation {
+            position: self.pos,
+            depth: self.pos.z,
+            attitude: att,
+            velocity_body: att.inverse() * self.velocity_nav(),
+            angular_velocity_body: Vector3::new(0.0, self.q, self.r),
+        }
+    }
+
+    /// Advance by `dt` under `cmd` (Prestero-like signs: positive rudder turns to port, positive
+    /// elevator pitches nose down).
+    pub fn step(&mut self, cmd: &ActuatorCommand, dt: f64) {
+        let ActuatorCommand::Torpedo {
+            propeller_rate,
+            rudder,
+            elevator,
+        } = *cmd
+        else {
+            panic!("torpedo model needs a torpedo command");
+        };
+        let u_ss = propeller_rate * 1.45 / (1500.0 * std::f64::consts::TAU / 60.0);
+        let eff = (self.u / 1.5) * (self.u / 1.5).abs();
+        let u_dot = (u_ss - self.u) / 3.0;
+        let r_dot = (-1.2 * rudder * eff - self.r) / 1.0;
+        let q_dot = (-0.8 * elevator * eff - 0.7 * self.pitch.sin() - self.q) / 1.0;
+        let v = self.velocity_nav();
+        self.pos += v * dt;
+        self.yaw = crate::wrap_angle(self.yaw + self.r * dt);
+        self.pitch += self.q * dt;
+        self.u += u_dot * dt;
+        self.r += r_dot * dt;
+        self.q += q_dot * dt;
+    }
+}
+
+/// Holonomic (BlueROV2-Heavy-like) test model: roll and pitch stay level.
+#[derive(Debug, Clone)]
+pub struct Holonomic {
+    pub pos: Vector3<f64>,
+    pub yaw: f64,
+    /// Body-frame velocity over water.
+    pub v: Vector3<f64>,
+    pub r: f64,
+    pub current: Vector3<f64>,
+    allocator: ThrusterAllocator,
+}
+
+impl Holonomic {
+    pub fn new(pos: Vector3<f64>, yaw: f64) -> Self {
+        Self {
+            pos,
+            yaw,
+            v: Vector3::zeros(),
+            r: 0.0,
+            current: Vector3::zeros(),
+            allocator: ThrusterAllocator::new(ThrusterConfig::bluerov2_heavy()).unwrap(),
+        }
+    }
+
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_euler_angles(0.0, 0.0, self.yaw)
+    }
+
+    pub fn velocity_nav(&self) -> Vector3<f64> {
+        self.attitude() * self.v + self.current
+    }
+
+    pub fn nav(&self) -> Navigation {
+        let att = self.attitude();
+        Navigation {
+            position: self.pos,
+            depth: self.pos.z,
+            attitude: att,
+            velocity_body: att.inverse() * self.velocity_nav(),
+            angular_velocity_body: Vector3::new(0.0, 0.0, self.r),
+        }
+    }
+
+    pub fn step(&mut self, cmd: &ActuatorCommand, dt: f64) {
+        let ActuatorCommand::Thrusters { thrust, .. } = cmd else {
+            panic!("holonomic model needs thruster commands");
+        };
+        let tau = self.allocator.wrench(thrust);
+        let mass = Vector3::new(19.9, 20.6, 32.2);
+        let d = Vector3::new(141.0, 217.0, 190.0);
+        // A slightly positive net buoyancy (−2 N along z) the depth integral must hold.
+        let f = Vector3::new(tau[0], tau[1], tau[2] - 2.0);
+        let v_dot = Vector3::new(
+            (f.x - d.x * self.v.x * self.v.x.abs() - 4.0 * self.v.x) / mass.x,
+            (f.y - d.y * self.v.y * self.v.y.abs() - 4.0 * self.v.y) / mass.y,
+            (f.z - d.z * self.v.z * self.v.z.abs() - 4.0 * self.v.z) / mass.z,
+        );
+        let r_dot = (tau[5] - 1.5 * self.r * self.r.abs() - 0.5 * self.r) / 0.6;
+        self.pos += self.velocity_nav() * dt;
+        self.yaw = crate::wrap_angle(self.yaw + self.r * dt);
+        self.v += v_dot * dt;
+        self.r += r_dot * dt;
+    }
+}
