@@ -267,8 +267,14 @@ mod tests {
         let sum: f64 = col.iter().map(|&v| f64::from(v) / 255.0).sum();
         let expected = 3.0 / 15f64.to_radians().cos();
         assert!((sum - expected).abs() < 0.15, "{col:?}");
-        assert!(col.iter().map(|&v| usize::from(v > 0)).sum::<usize>() <= 5, "{col:?}");
-        assert!(col.iter().map(|&v| usize::from(v == 255)).sum::<usize>() >= 2, "{col:?}");
+        assert!(
+            col.iter().map(|&v| usize::from(v > 0)).sum::<usize>() <= 5,
+            "{col:?}"
+        );
+        assert!(
+            col.iter().map(|&v| usize::from(v == 255)).sum::<usize>() >= 2,
+            "{col:?}"
+        );
         assert_eq!(img.get_pixel(5, 5), &Rgb([0, 0, 0]));
         // Beam length: 4× the arc to the real crossing.
         let arc = p.wing_lights(CrossingTolerance::default())[0].arc_lengths.0;
