@@ -1,1 +1,569 @@
-//! placeholder
+//! Docking into a funnel station guided by the station's vector lights.
+//!
+//! Geometry, from the filtered station track: the mouth `m` (station frame point
+//! `mouth_in_station`) and the unit *axis* `a` (`axis_in_station`, pointing out of the mouth
+//! towards an arriving vehicle), both rotated into the navigation frame with the estimated
+//! `nav_from_target`. For the vehicle's capture point `c` (its nose, `capture_point_in_body`) the
+//! distance to the mouth along the axis is `d = (c − m)·a` and the lateral offset
+//! `l = |(c − m) − d a|`. The vehicle steers along the axis line towards the mouth with
+//! (integral) LOS (Fossen 2011, §10.3.2, as [`crate::guidance`]), the depth of the line as depth
+//! demand.
+//!
+//! State machine ([`DockingPhase`]):
+//! - `Searching`: no confirmed track yet → the lost-track behaviour; → `Approach` on `Tracking`.
+//! - `Approach`: LOS on the axis at `approach_speed`; → `Align` when `d ≤ align_distance`.
+//! - `Align`: LOS at `align_speed`; → `Homing` when `l ≤ homing_lateral` and the heading is within
+//!   `homing_heading` of the axis; abort if `d < min_align_distance` before that.
+//! - `Homing`: LOS at `homing_speed` with the short `homing_lookahead`; abort when the approach
+//!   leaves the cone: `l > max(mouth_radius, d · tan(cone_half_angle))`.
+//! - `Captured`: the sim's capture flag; the controller stops.
+//! - Abort conditions in `Approach`/`Align`/`Homing`: the track is `Lost` or older than
+//!   `abort_stale_s` (except within `blind_distance` of the mouth in `Homing`, where the camera is
+//!   too close to see the pattern and the prediction is used for up to `terminal_coast_s`); a
+//!   contact without capture (a rim strike).
+//! - `BackOff`: go to the standoff point `m + standoff_distance · a` (frozen in the navigation
+//!   frame at the abort, so it works without a track); `Reorient`: turn to face the station
+//!   again until it is tracked with a heading error under `reorient_heading`, then
+//!   `Approach` with one more retry used; after `max_retries` retries, `Failed` (stop, hold depth).
+
+use nalgebra::Vector3;
+
+use crate::actuator::ActuatorCommand;
+use crate::autopilot::{Autopilot, Demand};
+use crate::controller::{
+    ControlInput, ControlOutput, ControlStatus, Controller, Mode, StatusErrors,
+};
+use crate::filter::{TrackOutput, TrackState};
+use crate::safety::{LostTrackParams, LostTrackSupervisor};
+use crate::{ControlError, check_positive, check_range, wrap_angle};
+
+/// The docking phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DockingPhase {
+    Searching,
+    Approach,
+    Align,
+    Homing,
+    Captured,
+    BackOff,
+    Reorient,
+    Failed,
+}
+
+impl DockingPhase {
+    /// A short name for logs.
+    #[must_use]
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Self::Searching => "docking_searching",
+            Self::Approach => "docking_approach",
+            Self::Align => "docking_align",
+            Self::Homing => "docking_homing",
+            Self::Captured => "docking_captured",
+            Self::BackOff => "docking_backoff",
+            Self::Reorient => "docking_reorient",
+            Self::Failed => "docking_failed",
+        }
+    }
+}
+
+/// Parameters of a [`DockingController`]. Defaults: a REMUS 100 entering a funnel of 0.4 m
+/// mouth radius.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DockingParams {
+    /// Track id of the station.
+    pub station: usize,
+    /// Unit axis out of the mouth, station frame (default +x).
+    pub axis_in_station: Vector3<f64>,
+    /// Mouth centre, station frame, m (default origin).
+    pub mouth_in_station: Vector3<f64>,
+    /// The vehicle's capture point (nose), body frame, m (REMUS default 0.665 m ahead).
+    pub capture_point_in_body: Vector3<f64>,
+    /// Phase speeds, m/s (defaults 1.2, 1.0, 0.8).
+    pub approach_speed: f64,
+    pub align_speed: f64,
+    pub homing_speed: f64,
+    /// LOS lookahead of approach/align and of homing, m (defaults 5, 3).
+    pub lookahead: f64,
+    pub homing_lookahead: f64,
+    /// Integral LOS gain on the axis (currents; default 0.3).
+    pub integral_gain: f64,
+    /// `d` at which approach becomes align, m (default 8).
+    pub align_distance: f64,
+    /// Lateral offset (m) and heading error (rad) to start homing (defaults 0.3 m, 10°).
+    pub homing_lateral: f64,
+    pub homing_heading: f64,
+    /// Abort if still not aligned this close, m (default 2.5).
+    pub min_align_distance: f64,
+    /// Cone half-angle of the homing corridor, rad (default 15°).
+    pub cone_half_angle: f64,
+    /// Mouth radius: the corridor's half-width at the mouth, m (default 0.4).
+    pub mouth_radius: f64,
+    /// Abort when the track is older than this outside the blind zone, s (default 1.0).
+    pub abort_stale_s: f64,
+    /// The camera cannot see the lights closer than this (in `d`), m (default 1.5).
+    pub blind_distance: f64,
+    /// Longest coast on the prediction inside the blind zone, s (default 3.0).
+    pub terminal_coast_s: f64,
+    /// Standoff distance on the axis for retries, m (default 12).
+    pub standoff_distance: f64,
+    /// Standoff point reached within this radius, m (default 3).
+    pub standoff_radius: f64,
+    /// Back-off speed, m/s (default 1.0).
+    pub backoff_speed: f64,
+    /// Heading error to the station that ends the re-orientation, rad (default 15°).
+    pub reorient_heading: f64,
+    /// Retries before giving up (default 3).
+    pub max_retries: u32,
+    /// Behaviour while the station is not (yet) seen.
+    pub lost: LostTrackParams,
+}
+
+impl DockingParams {
+    /// REMUS 100 defaults for station track `station`.
+    #[must_use]
+    pub fn remus100(station: usize) -> Self {
+        Self {
+            station,
+            axis_in_station: Vector3::x(),
+            mouth_in_station: Vector3::zeros(),
+            capture_point_in_body: Vector3::new(0.665, 0.0, 0.0),
+            approach_speed: 1.2,
+            align_speed: 1.0,
+            homing_speed: 0.8,
+            lookahead: 5.0,
+            homing_lookahead: 3.0,
+            integral_gain: 0.3,
+            align_distance: 8.0,
+            homing_lateral: 0.3,
+            homing_heading: 10f64.to_radians(),
+            min_align_distance: 2.5,
+            cone_half_angle: 15f64.to_radians(),
+            mouth_radius: 0.4,
+            abort_stale_s: 1.0,
+            blind_distance: 1.5,
+            terminal_coast_s: 3.0,
+            standoff_distance: 12.0,
+            standoff_radius: 3.0,
+            backoff_speed: 1.0,
+            reorient_heading: 15f64.to_radians(),
+            max_retries: 3,
+            lost: LostTrackParams::torpedo(),
+        }
+    }
+
+    /// BlueROV2 Heavy defaults (slower, capture point 0.25 m ahead, hovering when lost).
+    #[must_use]
+    pub fn bluerov2_heavy(station: usize) -> Self {
+        Self {
+            capture_point_in_body: Vector3::new(0.25, 0.0, 0.0),
+            approach_speed: 0.5,
+            align_speed: 0.4,
+            homing_speed: 0.3,
+            backoff_speed: 0.4,
+            standoff_distance: 5.0,
+            standoff_radius: 0.5,
+            align_distance: 4.0,
+            min_align_distance: 1.0,
+            blind_distance: 0.8,
+            lost: LostTrackParams::hovering(),
+            ..Self::remus100(station)
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), ControlError> {
+        if self.axis_in_station.norm() < 1e-9 || !self.axis_in_station.iter().all(|x| x.is_finite())
+        {
+            return Err(ControlError::Invalid {
+                what: "docking.axis_in_station".into(),
+                message: "must be a finite non-zero vector".into(),
+            });
+        }
+        for (w, v) in [
+            ("docking.mouth_in_station", self.mouth_in_station),
+            ("docking.capture_point_in_body", self.capture_point_in_body),
+        ] {
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(ControlError::NonFinite { what: w.into() });
+            }
+        }
+        for (w, x) in [
+            ("docking.approach_speed", self.approach_speed),
+            ("docking.align_speed", self.align_speed),
+            ("docking.homing_speed", self.homing_speed),
+            ("docking.lookahead", self.lookahead),
+            ("docking.homing_lookahead", self.homing_lookahead),
+            ("docking.align_distance", self.align_distance),
+            ("docking.homing_lateral", self.homing_lateral),
+            ("docking.homing_heading", self.homing_heading),
+            ("docking.mouth_radius", self.mouth_radius),
+            ("docking.abort_stale_s", self.abort_stale_s),
+            ("docking.standoff_distance", self.standoff_distance),
+            ("docking.standoff_radius", self.standoff_radius),
+            ("docking.backoff_speed", self.backoff_speed),
+            ("docking.reorient_heading", self.reorient_heading),
+        ] {
+            check_positive(w, x)?;
+        }
+        check_range("docking.integral_gain", self.integral_gain, 0.0, 100.0)?;
+        check_range(
+            "docking.min_align_distance",
+            self.min_align_distance,
+            0.0,
+            self.align_distance,
+        )?;
+        check_range(
+            "docking.cone_half_angle",
+            self.cone_half_angle,
+            1e-3,
+            std::f64::consts::FRAC_PI_2 - 1e-3,
+        )?;
+        check_range("docking.blind_distance", self.blind_distance, 0.0, 1e3)?;
+        check_range("docking.terminal_coast_s", self.terminal_coast_s, 0.0, 1e3)?;
+        self.lost.validate()
+    }
+}
+
+/// The station's geometry relative to the vehicle at one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DockingGeometry {
+    /// Mouth relative to the vehicle's body origin, NED, m.
+    pub mouth: Vector3<f64>,
+    /// Unit axis out of the mouth, NED.
+    pub axis: Vector3<f64>,
+    /// Distance of the capture point to the mouth along the axis, m (+ outside).
+    pub distance: f64,
+    /// Lateral offset of the capture point from the axis, m.
+    pub lateral: f64,
+    /// Horizontal cross-track of the capture point from the axis line (+ starboard of the
+    /// entry direction), m.
+    pub cross_track: f64,
+    /// Entry direction (−axis, horizontal), rad.
+    pub entry_heading: f64,
+    /// Depth demand for the body origin that puts the capture point on the axis line, m.
+    pub depth_demand: f64,
+    /// The capture point relative to the body origin, NED, m.
+    pub capture_point: Vector3<f64>,
+}
+
+impl DockingGeometry {
+    /// The geometry from a station track and the vehicle's own navigation.
+    #[must_use]
+    pub fn from_track(p: &DockingParams, tr: &TrackOutput, nav: &crate::Navigation) -> Self {
+        let axis = (tr.nav_from_target * p.axis_in_station).normalize();
+        let mouth = tr.position + tr.nav_from_target * p.mouth_in_station;
+        let c = nav.attitude * p.capture_point_in_body;
+        let m2c = c - mouth;
+        let distance = m2c.dot(&axis);
+        let lat = m2c - axis * distance;
+        let entry_heading = (-axis.y).atan2(-axis.x);
+        // Horizontal cross-track from the line through the mouth along the entry direction.
+        let cross_track = -m2c.x * entry_heading.sin() + m2c.y * entry_heading.cos();
+        // Depth of the axis line at the capture point's along-axis position.
+        let line_z = mouth.z + axis.z * distance;
+        Self {
+            mouth,
+            axis,
+            distance,
+            lateral: lat.norm(),
+            cross_track,
+            entry_heading,
+            depth_demand: nav.depth + (line_z - c.z),
+            capture_point: c,
+        }
+    }
+}
+
+/// The docking controller. See the module docs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DockingController {
+    pub params: DockingParams,
+    autopilot: Autopilot,
+    supervisor: LostTrackSupervisor,
+    phase: DockingPhase,
+    retries: u32,
+    y_int: f64,
+    /// Standoff point and station mouth in the navigation frame (absolute, own-nav positions),
+    /// frozen at the abort.
+    standoff_nav: Option<Vector3<f64>>,
+    mouth_nav: Option<Vector3<f64>>,
+    /// Last time the station track was fresh.
+    last_fresh_t: Option<f64>,
+    /// Phase history for logging.
+    history: Vec<DockingPhase>,
+}
+
+impl DockingController {
+    pub fn new(params: DockingParams, autopilot: Autopilot) -> Result<Self, ControlError> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            autopilot,
+            supervisor: LostTrackSupervisor::new(params.lost)?,
+            phase: DockingPhase::Searching,
+            retries: 0,
+            y_int: 0.0,
+            standoff_nav: None,
+            mouth_nav: None,
+            last_fresh_t: None,
+            history: vec![DockingPhase::Searching],
+        })
+    }
+
+    /// The current phase.
+    #[must_use]
+    pub fn phase(&self) -> DockingPhase {
+        self.phase
+    }
+
+    /// Retries used so far.
+    #[must_use]
+    pub fn retries(&self) -> u32 {
+        self.retries
+    }
+
+    /// Every phase entered so far, in order (repeats when retried).
+    #[must_use]
+    pub fn history(&self) -> &[DockingPhase] {
+        &self.history
+    }
+
+    fn enter(&mut self, phase: DockingPhase, notes: &mut Vec<String>, why: &str) {
+        if phase != self.phase {
+            notes.push(format!(
+                "{} → {}: {why}",
+                self.phase.as_str(),
+                phase.as_str()
+            ));
+            self.phase = phase;
+            self.history.push(phase);
+            if matches!(phase, DockingPhase::Approach) {
+                self.y_int = 0.0;
+            }
+        }
+    }
+
+    fn abort(
+        &mut self,
+        geo: Option<&DockingGeometry>,
+        nav: &crate::Navigation,
+        notes: &mut Vec<String>,
+        why: &str,
+    ) {
+        if let Some(g) = geo {
+            self.standoff_nav =
+                Some(nav.position + g.mouth + g.axis * self.params.standoff_distance);
+            self.mouth_nav = Some(nav.position + g.mouth);
+        } else if self.standoff_nav.is_none() {
+            // Never saw the geometry: back off along the reverse of the current heading.
+            let back = nav.attitude * Vector3::new(-self.params.standoff_distance, 0.0, 0.0);
+            self.standoff_nav = Some(nav.position + Vector3::new(back.x, back.y, 0.0));
+            self.mouth_nav = Some(nav.position);
+        }
+        if self.retries >= self.params.max_retries {
+            self.enter(
+                DockingPhase::Failed,
+                notes,
+                &format!("{why}; no retries left"),
+            );
+        } else {
+            self.enter(DockingPhase::BackOff, notes, why);
+        }
+    }
+
+    /// LOS demand along the axis.
+    fn axis_demand(&mut self, g: &DockingGeometry, speed: f64, lookahead: f64, dt: f64) -> Demand {
+        let sigma = self.params.integral_gain;
+        let e = g.cross_track;
+        if sigma > 0.0 && dt > 0.0 && e.is_finite() {
+            let arg = e + sigma * self.y_int;
+            self.y_int += dt * lookahead * e / (lookahead * lookahead + arg * arg);
+            let lim = 2.0 / sigma;
+            self.y_int = self.y_int.clamp(-lim, lim);
+        }
+        if self.autopilot.is_holonomic() {
+            // A carrot on the axis `speed · 2 s` nearer the mouth than the capture point.
+            let d_target = (g.distance - speed * 2.0).max(0.0);
+            let target = g.mouth + g.axis * d_target;
+            return Demand::Station {
+                position_error: target - g.capture_point,
+                velocity: -g.axis * speed,
+                heading: g.entry_heading,
+            };
+        }
+        Demand::Course {
+            speed,
+            heading: wrap_angle(g.entry_heading - ((e + sigma * self.y_int) / lookahead).atan()),
+            depth: g.depth_demand,
+        }
+    }
+}
+
+impl Controller for DockingController {
+    fn step(&mut self, input: &ControlInput<'_>) -> ControlOutput {
+        let nav = input.nav;
+        let p = self.params;
+        let mut notes = Vec::new();
+        let track = input.track(p.station);
+        let tracking = track.is_some_and(|t| t.state == TrackState::Tracking);
+        if let Some(t) = track
+            && t.state == TrackState::Tracking
+            && t.staleness <= p.lost.fresh_s
+        {
+            self.last_fresh_t = Some(input.t);
+        }
+        let geo = track
+            .filter(|t| t.state != TrackState::Lost)
+            .map(|t| DockingGeometry::from_track(&p, t, nav));
+        if input.events.captured && self.phase != DockingPhase::Captured {
+            self.enter(DockingPhase::Captured, &mut notes, "capture reported");
+        }
+        // Transitions.
+        match self.phase {
+            DockingPhase::Searching => {
+                if tracking {
+                    self.enter(DockingPhase::Approach, &mut notes, "station tracked");
+                }
+            }
+            DockingPhase::Approach | DockingPhase::Align | DockingPhase::Homing => {
+                let stale = track
+                    .is_none_or(|t| t.state == TrackState::Lost || t.staleness > p.abort_stale_s);
+                let in_blind = self.phase == DockingPhase::Homing
+                    && geo.is_some_and(|g| g.distance < p.blind_distance)
+                    && track.is_some_and(|t| t.staleness <= p.terminal_coast_s);
+                if input.events.contact && !input.events.captured {
+                    self.abort(geo.as_ref(), nav, &mut notes, "contact without capture");
+                } else if stale && !in_blind {
+                    self.abort(geo.as_ref(), nav, &mut notes, "station estimate lost");
+                } else if let Some(g) = geo {
+                    let heading_err = wrap_angle(g.entry_heading - nav.yaw()).abs();
+                    match self.phase {
+                        DockingPhase::Approach if g.distance <= p.align_distance => {
+                            self.enter(DockingPhase::Align, &mut notes, "near the axis entry");
+                        }
+                        DockingPhase::Align => {
+                            if g.lateral <= p.homing_lateral && heading_err <= p.homing_heading {
+                                self.enter(DockingPhase::Homing, &mut notes, "aligned");
+                            } else if g.distance < p.min_align_distance {
+                                self.abort(geo.as_ref(), nav, &mut notes, "not aligned in time");
+                            }
+                        }
+                        DockingPhase::Homing => {
+                            let corridor = p
+                                .mouth_radius
+                                .max(g.distance.max(0.0) * p.cone_half_angle.tan());
+                            if g.lateral > corridor {
+                                self.abort(geo.as_ref(), nav, &mut notes, "left the cone");
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            DockingPhase::BackOff => {
+                if let Some(s) = self.standoff_nav
+                    && (s - nav.position).xy().norm() <= p.standoff_radius
+                {
+                    self.enter(DockingPhase::Reorient, &mut notes, "standoff reached");
+                }
+            }
+            DockingPhase::Reorient => {
+                let facing = self.mouth_nav.is_some_and(|m| {
+                    let d = m - nav.position;
+                    wrap_angle(d.y.atan2(d.x) - nav.yaw()).abs() <= p.reorient_heading
+                });
+                if tracking && facing {
+                    self.retries += 1;
+                    let n = self.retries;
+                    self.enter(DockingPhase::Approach, &mut notes, &format!("retry {n}"));
+                }
+            }
+            DockingPhase::Captured | DockingPhase::Failed => {}
+        }
+        // Demands.
+        let hold = Demand::Station {
+            position_error: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            heading: nav.yaw(),
+        };
+        let demand = match self.phase {
+            DockingPhase::Searching => self
+                .supervisor
+                .assess(input.t, nav, track)
+                .demand(nav)
+                .unwrap_or(hold),
+            DockingPhase::Approach | DockingPhase::Align | DockingPhase::Homing => match geo {
+                Some(g) => {
+                    let (speed, look) = match self.phase {
+                        DockingPhase::Approach => (p.approach_speed, p.lookahead),
+                        DockingPhase::Align => (p.align_speed, p.lookahead),
+                        _ => (p.homing_speed, p.homing_lookahead),
+                    };
+                    self.axis_demand(&g, speed, look, input.dt)
+                }
+                None => hold,
+            },
+            DockingPhase::BackOff => {
+                let s = self.standoff_nav.unwrap_or(nav.position);
+                let m = self.mouth_nav.unwrap_or(nav.position);
+                let to_station = m - s;
+                let err = s - nav.position;
+                let mut v = err.normalize() * p.backoff_speed;
+                if !v.iter().all(|x| x.is_finite()) {
+                    v = Vector3::zeros();
+                }
+                Demand::Station {
+                    position_error: Vector3::new(err.x, err.y, 0.0),
+                    velocity: Vector3::new(v.x, v.y, 0.0),
+                    heading: to_station.y.atan2(to_station.x),
+                }
+            }
+            DockingPhase::Reorient => {
+                let m = self.mouth_nav.unwrap_or(nav.position);
+                let d = m - nav.position;
+                let heading = d.y.atan2(d.x);
+                if self.autopilot.is_holonomic() {
+                    Demand::Station {
+                        position_error: Vector3::zeros(),
+                        velocity: Vector3::zeros(),
+                        heading,
+                    }
+                } else {
+                    Demand::Course {
+                        speed: p.lost.min_speed.max(0.5),
+                        heading,
+                        depth: nav.depth,
+                    }
+                }
+            }
+            DockingPhase::Captured | DockingPhase::Failed => hold,
+        };
+        let mut command = self.autopilot.command(&demand, nav, input.dt);
+        if matches!(self.phase, DockingPhase::Captured | DockingPhase::Failed)
+            && let ActuatorCommand::Torpedo { .. } = command
+        {
+            command = command.stop_like();
+        }
+        let mut errors = StatusErrors::default();
+        if let Some(g) = geo {
+            errors.cross_track = Some(g.cross_track);
+            errors.distance_to_mouth = Some(g.distance);
+            errors.range = track.map(TrackOutput::range);
+            errors.heading = Some(wrap_angle(g.entry_heading - nav.yaw()));
+            errors.depth = Some(g.depth_demand - nav.depth);
+        }
+        ControlOutput {
+            command,
+            status: ControlStatus {
+                mode: Mode::Docking(self.phase),
+                demand,
+                errors,
+                notes,
+            },
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        "docking"
+    }
+}

@@ -47,8 +47,22 @@ pub use autopilot::{
     Autopilot, Demand, FullyActuatedAutopilot, FullyActuatedParams, TorpedoAutopilot, TorpedoParams,
 };
 
+pub use controller::{
+    ControlEvents, ControlInput, ControlOutput, ControlStatus, Controller, Mode, StatusErrors,
+};
+pub use docking::{DockingController, DockingGeometry, DockingParams, DockingPhase};
+pub use filter::{
+    FilterGeometry, FilterParams, MeasurementOutcome, PoseMeasurement, RelativePoseFilter,
+    TrackEvent, TrackOutput, TrackState,
+};
+pub use formation::{
+    Facing, FormationFollower, FormationLink, FormationOffset, FormationParams, HeadingReference,
+};
+pub use guidance::{LawnmowerParams, LosGuidance, LosOutput, LosParams, Waypoint, lawnmower};
+pub use leader::{LeaderController, LeaderParams, MissionEnd};
 pub use nav::Navigation;
 pub use pid::{Pid, PidParams};
+pub use safety::{LostTrackParams, LostTrackSupervisor, SafetyMode, SeparationGuard};
 
 /// Why a controller or filter could not be built or used. Every variant names the parameter and
 /// what to change.

@@ -147,3 +147,123 @@ impl Holonomic {
         self.r += r_dot * dt;
     }
 }
+
+/// Either test model.
+#[derive(Debug, Clone)]
+pub enum Vehicle {
+    T(Torpedo),
+    H(Holonomic),
+}
+
+impl Vehicle {
+    pub fn nav(&self) -> Navigation {
+        match self {
+            Self::T(v) => v.nav(),
+            Self::H(v) => v.nav(),
+        }
+    }
+    pub fn step(&mut self, cmd: &ActuatorCommand, dt: f64) {
+        match self {
+            Self::T(v) => v.step(cmd, dt),
+            Self::H(v) => v.step(cmd, dt),
+        }
+    }
+    pub fn pos(&self) -> Vector3<f64> {
+        match self {
+            Self::T(v) => v.pos,
+            Self::H(v) => v.pos,
+        }
+    }
+    pub fn yaw(&self) -> f64 {
+        match self {
+            Self::T(v) => v.yaw,
+            Self::H(v) => v.yaw,
+        }
+    }
+    /// `world_from_body` (truth).
+    pub fn pose(&self) -> shoal_math::Pose {
+        let att = match self {
+            Self::T(v) => v.attitude(),
+            Self::H(v) => v.attitude(),
+        };
+        shoal_math::Pose::from_parts(nalgebra::Translation3::from(self.pos()), att)
+    }
+}
+
+/// A simulated camera + estimator for the tests: every `every` steps, if the target's pattern is
+/// inside the camera's cone (`half_fov`) and between `min_range` and `max_range`, and the test
+/// does not occlude it, the true `camera_from_pattern` plus Gaussian noise is queued for delivery
+/// `latency` steps later, stamped with its capture time.
+pub struct Vision {
+    pub geometry: crate::filter::FilterGeometry,
+    pub every: usize,
+    pub latency: usize,
+    pub half_fov: f64,
+    pub min_range: f64,
+    pub max_range: f64,
+    pub sigma: nalgebra::Vector6<f64>,
+    rng: rand::rngs::Xoshiro256PlusPlus,
+    queue: std::collections::VecDeque<(usize, crate::filter::PoseMeasurement)>,
+}
+
+impl Vision {
+    pub fn new(geometry: crate::filter::FilterGeometry, seed: u64) -> Self {
+        use rand::SeedableRng;
+        Self {
+            geometry,
+            every: 2,
+            latency: 2,
+            half_fov: 30f64.to_radians(),
+            min_range: 0.5,
+            max_range: 30.0,
+            sigma: crate::filter::tests::sigma6(),
+            rng: rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed),
+            queue: std::collections::VecDeque::new(),
+        }
+    }
+
+    /// Capture at step `k` (time `t`) and return what is delivered at this step.
+    pub fn step(
+        &mut self,
+        k: usize,
+        t: f64,
+        world_from_own: &shoal_math::Pose,
+        world_from_target: &shoal_math::Pose,
+        visible: bool,
+    ) -> Vec<crate::filter::PoseMeasurement> {
+        if visible && k.is_multiple_of(self.every) {
+            let truth = crate::filter::tests::true_measurement(
+                &self.geometry,
+                world_from_own,
+                world_from_target,
+            );
+            let v = truth.translation.vector;
+            let angle = (v.x.hypot(v.y)).atan2(v.z);
+            let range = v.norm();
+            if v.z > 0.0
+                && angle <= self.half_fov
+                && (self.min_range..=self.max_range).contains(&range)
+            {
+                let m = crate::filter::PoseMeasurement {
+                    stamp: t,
+                    camera_from_pattern: crate::filter::tests::perturb(
+                        &truth,
+                        &self.sigma,
+                        &mut self.rng,
+                    ),
+                    covariance: Some(nalgebra::Matrix6::from_diagonal(
+                        &self.sigma.component_mul(&self.sigma),
+                    )),
+                };
+                self.queue.push_back((k + self.latency, m));
+            }
+        }
+        let mut out = Vec::new();
+        while self.queue.front().is_some_and(|(due, _)| *due <= k) {
+            if let Some((_, m)) = self.queue.pop_front() {
+                out.push(m);
+            }
+        }
+        out
+    }
+}
