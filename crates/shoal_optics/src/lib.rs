@@ -7,10 +7,15 @@
 pub mod hull;
 pub mod laser;
 pub mod paper_style;
+pub mod render;
 pub mod sensor;
 pub mod water;
 
 pub use hull::{Hull, HullError};
 pub use laser::{Laser, LaserError, LaserRadiometry, Pattern};
+pub use render::{
+    RadianceImage, RenderOptions, Roi, Scene, render, render_radiance, render_radiance_roi,
+    render_roi,
+};
 pub use sensor::{Exposure, SensorError, SensorParams, Vignetting};
 pub use water::{Veiling, Water, WaterError};

@@ -9,7 +9,14 @@
 //! normal quantile function interpolated linearly with 20 further random bits (exact in
 //! distribution to ~1e-4 σ, tails to 4.5 σ); 8-bit quantisation makes that difference invisible.
 
-use shoal_math::SpectralResponse;
+use std::sync::OnceLock;
+
+use image::RgbImage;
+use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
+use rayon::prelude::*;
+use shoal_math::{Camera, SpectralResponse};
+
+use crate::render::{Roi, Row};
 
 /// Errors in sensor parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -133,5 +140,285 @@ impl SensorParams {
             return Err(SensorError::BadVignetting { value });
         }
         Ok(())
+    }
+}
+
+/// Columns per noise block: each block of each row has its own generator, so a region of interest
+/// reproduces the full image's noise exactly.
+pub const NOISE_BLOCK: u32 = 64;
+
+/// Cells of the tabulated normal quantile function.
+const Z_CELLS: usize = 4096;
+
+/// Acklam's rational approximation of the standard normal quantile (relative error < 1.2e-9).
+#[must_use]
+pub fn normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    let p_low = 0.02425;
+    if p <= 0.0 {
+        f64::NEG_INFINITY
+    } else if p >= 1.0 {
+        f64::INFINITY
+    } else if p < p_low {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p <= 1.0 - p_low {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    }
+}
+
+/// Quantile table `Q[i] = Φ⁻¹(i / 4096)`, the two infinite ends replaced by ±4.5.
+fn z_table() -> &'static [f32] {
+    static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..=Z_CELLS)
+            .map(|i| {
+                if i == 0 {
+                    -4.5
+                } else if i == Z_CELLS {
+                    4.5
+                } else {
+                    normal_quantile(i as f64 / Z_CELLS as f64) as f32
+                }
+            })
+            .collect()
+    })
+}
+
+/// Standard normal deviates from a seeded generator: 21 random bits each (12 choose one of 4096
+/// equal-probability cells of the normal distribution, 9 place the value inside it), 3 per u64.
+struct NormalSampler<'a> {
+    rng: Xoshiro256PlusPlus,
+    bits: u64,
+    left: u32,
+    table: &'a [f32],
+}
+
+impl<'a> NormalSampler<'a> {
+    fn new(seed: u64, row: u32, block: u32, table: &'a [f32]) -> Self {
+        let key = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ ((u64::from(row) << 24) | u64::from(block)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        Self {
+            rng: Xoshiro256PlusPlus::seed_from_u64(key),
+            bits: 0,
+            left: 0,
+            table,
+        }
+    }
+
+    #[inline]
+    fn next(&mut self) -> f32 {
+        if self.left == 0 {
+            self.bits = self.rng.next_u64();
+            self.left = 3;
+        }
+        let r = (self.bits & 0x1F_FFFF) as u32;
+        self.bits >>= 21;
+        self.left -= 1;
+        let i = (r >> 9) as usize;
+        let frac = ((r & 511) as f32 + 0.5) * (1.0 / 512.0);
+        let (q0, q1) = (self.table[i], self.table[i + 1]);
+        q0 + frac * (q1 - q0)
+    }
+}
+
+/// The electronic gain, DN per unit channel radiance, for this exposure setting.
+fn gain(rows: &[Row], camera: &Camera, p: &SensorParams, roi: Roi) -> f64 {
+    match p.exposure {
+        Exposure::FullScaleRadiance(l) => 255.0 / l,
+        Exposure::Auto { target } => {
+            let k = camera.intrinsics;
+            let xn2 = |x: u32| ((f64::from(x) - k.cx) / k.fx).powi(2);
+            // The column of the ROI nearest the principal point has the least vignetting.
+            let x_best =
+                (k.cx.round().max(0.0) as u32).clamp(roi.x0, roi.x0 + roi.width.max(1) - 1);
+            let max = rows
+                .par_iter()
+                .enumerate()
+                .map(|(i, row)| {
+                    let y = roi.y0 + i as u32;
+                    let yn2 = ((f64::from(y) - k.cy) / k.fy).powi(2);
+                    let bmax = row.background.iter().copied().fold(0.0, f64::max);
+                    let mut m = bmax * p.vignetting.factor(xn2(x_best) + yn2);
+                    let mut j = 0;
+                    for &(a, b) in &row.spans {
+                        for x in a..=b {
+                            let v = p.vignetting.factor(xn2(x) + yn2);
+                            let c = row.values[j].iter().copied().fold(0.0, f64::max);
+                            m = m.max(c * v);
+                            j += 1;
+                        }
+                    }
+                    m
+                })
+                .reduce(|| 0.0, f64::max);
+            if max > 0.0 { target * 255.0 / max } else { 0.0 }
+        }
+    }
+}
+
+/// Turn rendered radiance rows into the 8-bit image: vignetting, exposure, shot and read noise,
+/// quantisation. Deterministic in `seed`; independent of the thread count.
+pub(crate) fn expose(
+    rows: &[Row],
+    camera: &Camera,
+    p: &SensorParams,
+    seed: u64,
+    roi: Roi,
+) -> RgbImage {
+    let mut img = RgbImage::new(roi.width, roi.height);
+    if roi.width == 0 || roi.height == 0 {
+        return img;
+    }
+    let g = gain(rows, camera, p, roi) as f32;
+    let k = camera.intrinsics;
+    let xn2: Vec<f32> = (roi.x0..roi.x0 + roi.width)
+        .map(|x| ((f64::from(x) - k.cx) / k.fx).powi(2) as f32)
+        .collect();
+    let e_per_dn = p.full_well_electrons / 255.0;
+    let shot = (1.0 / e_per_dn) as f32;
+    let read2 = (p.read_noise_electrons / e_per_dn).powi(2) as f32;
+    let table = z_table();
+    let vig = p.vignetting;
+    let width = roi.width as usize;
+    img.par_chunks_mut(3 * width)
+        .zip(rows.par_iter())
+        .enumerate()
+        .for_each(|(i, (out, row))| {
+            let y = roi.y0 + i as u32;
+            let yn2 = ((f64::from(y) - k.cy) / k.fy).powi(2) as f32;
+            let vrow: Vec<f32> = xn2
+                .iter()
+                .map(|&x2| vig.factor(f64::from(x2 + yn2)) as f32)
+                .collect();
+            let bg = row.background.map(|c| c as f32 * g);
+            let mut span = 0;
+            let mut j = 0;
+            let mut sampler: Option<NormalSampler> = None;
+            for (col, px) in out.chunks_exact_mut(3).enumerate() {
+                let x = roi.x0 + col as u32;
+                let value = if span < row.spans.len() && x >= row.spans[span].0 {
+                    let v = row.values[j].map(|c| c as f32 * g);
+                    j += 1;
+                    if x == row.spans[span].1 {
+                        span += 1;
+                    }
+                    v
+                } else {
+                    bg
+                };
+                let vf = vrow[col];
+                if p.noise {
+                    if sampler.is_none() || x.is_multiple_of(NOISE_BLOCK) {
+                        let mut s = NormalSampler::new(seed, y, x / NOISE_BLOCK, table);
+                        for _ in 0..3 * (x % NOISE_BLOCK) {
+                            s.next();
+                        }
+                        sampler = Some(s);
+                    }
+                    if let Some(s) = sampler.as_mut() {
+                        for c in 0..3 {
+                            let mu = (value[c] * vf).max(0.0);
+                            let sigma = (mu * shot + read2).sqrt();
+                            let dn = mu + sigma * s.next();
+                            px[c] = dn.round().clamp(0.0, 255.0) as u8;
+                        }
+                    }
+                } else {
+                    for c in 0..3 {
+                        px[c] = (value[c] * vf).round().clamp(0.0, 255.0) as u8;
+                    }
+                }
+            }
+        });
+    img
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn quantile_matches_tables() {
+        assert_relative_eq!(normal_quantile(0.975), 1.959_963_985, max_relative = 1e-8);
+        assert_relative_eq!(normal_quantile(0.001), -3.090_232_306, max_relative = 1e-8);
+        assert_relative_eq!(normal_quantile(0.5), 0.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn tabulated_normal_has_unit_moments() {
+        let table = z_table();
+        let mut s = NormalSampler::new(3, 0, 0, table);
+        let n = 400_000;
+        let (mut m1, mut m2, mut tail) = (0.0_f64, 0.0_f64, 0usize);
+        for _ in 0..n {
+            let z = f64::from(s.next());
+            m1 += z;
+            m2 += z * z;
+            if z > 1.96 {
+                tail += 1;
+            }
+        }
+        let mean = m1 / n as f64;
+        let var = m2 / n as f64 - mean * mean;
+        assert!(mean.abs() < 0.01, "{mean}");
+        assert!((var - 1.0).abs() < 0.01, "{var}");
+        let p = tail as f64 / n as f64;
+        assert!((p - 0.025).abs() < 0.002, "{p}");
+    }
+
+    #[test]
+    fn vignetting_laws() {
+        assert_relative_eq!(Vignetting::Cos4.factor(0.0), 1.0);
+        // 30° field angle: tan² = 1/3, cos⁴ = 0.5625.
+        assert_relative_eq!(Vignetting::Cos4.factor(1.0 / 3.0), 0.5625, epsilon = 1e-12);
+        assert_relative_eq!(
+            Vignetting::Polynomial([-0.2, 0.0, 0.0]).factor(0.5),
+            0.9,
+            epsilon = 1e-12
+        );
+        assert!(SensorParams::default().validate().is_ok());
+        let bad = SensorParams {
+            full_well_electrons: 0.0,
+            ..SensorParams::default()
+        };
+        assert!(bad.validate().is_err());
     }
 }

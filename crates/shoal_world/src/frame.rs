@@ -21,10 +21,10 @@ use nalgebra::{Matrix3, Point3, Vector3};
 use serde::Deserialize;
 use shoal_math::pose::pose_from_matrix;
 use shoal_math::{Camera, Distortion, Intrinsics, PatternGeometry, Pose};
-use shoal_optics::Hull;
 use shoal_optics::laser::{LaserRadiometry, Pattern};
 use shoal_optics::sensor::{Exposure, SensorParams, Vignetting};
 use shoal_optics::water::{DEFAULT_PHASE_G, DEFAULT_SCATTERING_ALBEDO, Veiling, Water};
+use shoal_optics::{Hull, Scene};
 
 use crate::diag::{SchemaError, SourceFile, finite};
 
@@ -61,6 +61,44 @@ pub struct Frame {
     pub pose: Option<Pose>,
     pub others: Vec<OtherPattern>,
     pub hulls: Vec<FrameHull>,
+}
+
+impl Frame {
+    /// The scene to render: the water, this frame's pattern at `[pose]`, the `[[others]]` and the
+    /// `[[hulls]]`. Rendering needs `[water]` and `[pose]`; their absence is reported against
+    /// `file` (the frame file's path).
+    pub fn scene(&self, file: &Path) -> Result<Scene, SchemaError> {
+        let missing = |key: &str, example: &str| SchemaError::Invalid {
+            file: file.to_path_buf(),
+            line: None,
+            key: key.to_string(),
+            message: format!("table missing; rendering needs it, e.g. {example}"),
+        };
+        let water = self
+            .water
+            .ok_or_else(|| missing("water", "[water] attenuation_per_m = 0.15"))?;
+        let pose = self.pose.ok_or_else(|| {
+            missing(
+                "pose",
+                "[pose] rotation = [[1,0,0],[0,1,0],[0,0,1]] translation = [0, 0, 10]",
+            )
+        })?;
+        let mut patterns = vec![(self.pattern.clone(), pose)];
+        patterns.extend(
+            self.others
+                .iter()
+                .map(|o| (o.pattern.clone(), o.camera_from_pattern)),
+        );
+        Ok(Scene {
+            water,
+            patterns,
+            hulls: self
+                .hulls
+                .iter()
+                .map(|h| (h.hull, h.camera_from_hull))
+                .collect(),
+        })
+    }
 }
 
 /// Read and validate a frame file.

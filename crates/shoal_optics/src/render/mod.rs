@@ -1,0 +1,763 @@
+//! The CPU renderer of camera views: the single-scattered radiance of every laser beam in view
+//! (design.md, "Side-visible beam"), the veiling light, and occluding hulls; then the sensor.
+//!
+//! For a pixel whose line of sight is `x(l) = l v` (unit `v`, camera frame) and a Gaussian beam
+//! `o + s b` of power `P0`, per-axis width `σ(s)`, in water of attenuation `c`, scattering `b_λ`
+//! and phase function `p`, the single-scattering radiance is
+//!
+//! `L = b_λ p(ψ) P0 ∫ G₂(ρ(l); σ) e^(−c (s(l) + l)) dl`,  `cos ψ = −b·v`,
+//!
+//! light that travelled `s` along the beam, scattered at angle ψ toward the camera and attenuated
+//! over `l` on the way back. With the closest approach of the two lines at `(l0, s0)`, distance
+//! `δ`, and `sin α = |b × v|`: `ρ² = δ² + u² sin²α`, `s = s0 + u cos α`, `u = l − l0`, so the
+//! integral has the closed form `g₁(δ; σ_e) ∫ g₁(u sin α; σ) e^(−c(s0+l0) − c(1+cos α)u) du`
+//! ([`special::gauss_exp_integral`]) over the `u` where `0 ≤ s ≤ s_end`, `l ≥ l_near` (the camera
+//! plane: nothing behind it contributes) and `l` short of the first hull. It holds from a beam
+//! crossing the view at right angles (`∫ → 1/sin α`) to one seen exactly end-on (a pure exponential
+//! along the beam). The pixel footprint (a box of `l/f` at range `l`, variance `l²/(12 f²)`) and the
+//! Gaussian defocus PSF are folded into the across-beam width, `σ_e² = σ² + (l/f)²(1/12 + σ_b²)`:
+//! convolving a line's Gaussian profile with them is exact for a straight beam.
+//!
+//! Cost scales with the pixels near beams: each beam is clipped to the view frustum (widened by
+//! its band) and to the length where `e^(−c s)` falls below `min_relative_power`, projected, and a
+//! band of `band_sigmas · σ_e` pixels around it is rasterised row by row; only those pixels (and
+//! hull pixels) are evaluated. All other pixels are background, `L∞(row)`. Rows are independent
+//! and rendered in parallel with rayon; results do not depend on the thread count.
+
+pub mod special;
+
+use image::RgbImage;
+use nalgebra::{Point2, Point3, Vector3};
+use rayon::prelude::*;
+use shoal_math::{Camera, Pose};
+
+use crate::hull::Hull;
+use crate::laser::Pattern;
+use crate::sensor::{self, SensorParams};
+use crate::water::{Water, henyey_greenstein};
+
+/// Everything in view: the water, the patterns with `camera_from_pattern`, the hulls with
+/// `camera_from_hull`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub water: Water,
+    pub patterns: Vec<(Pattern, Pose)>,
+    pub hulls: Vec<(Hull, Pose)>,
+}
+
+/// A pixel rectangle `[x0, x0 + width) × [y0, y0 + height)` of the camera image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Roi {
+    pub x0: u32,
+    pub y0: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Roi {
+    /// The whole image of a camera.
+    #[must_use]
+    pub fn full(camera: &Camera) -> Self {
+        Self {
+            x0: 0,
+            y0: 0,
+            width: camera.width(),
+            height: camera.height(),
+        }
+    }
+
+    /// This rectangle clipped to the camera image.
+    #[must_use]
+    pub fn clipped(&self, camera: &Camera) -> Self {
+        let x0 = self.x0.min(camera.width());
+        let y0 = self.y0.min(camera.height());
+        Self {
+            x0,
+            y0,
+            width: self.width.min(camera.width() - x0),
+            height: self.height.min(camera.height() - y0),
+        }
+    }
+}
+
+/// Numerical controls of the renderer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderOptions {
+    /// Beams are followed until `e^(−c s)` falls below this.
+    pub min_relative_power: f64,
+    /// Hard limit on the followed beam length, m.
+    pub max_beam_length_m: f64,
+    /// Half-width of the rasterised band, in across-beam standard deviations `σ_e`.
+    pub band_sigmas: f64,
+    /// Nearest range that contributes (the camera's entrance window), m.
+    pub near_m: f64,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            min_relative_power: 1e-4,
+            max_beam_length_m: 1000.0,
+            band_sigmas: 6.0,
+            near_m: 1e-3,
+        }
+    }
+}
+
+/// A dense image of expected channel radiance, W m⁻² sr⁻¹ weighted by the sensor's R, G, B
+/// spectral response (no vignetting, exposure or noise).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RadianceImage {
+    pub width: u32,
+    pub height: u32,
+    /// Row-major `[R, G, B]`.
+    pub data: Vec<[f64; 3]>,
+}
+
+impl RadianceImage {
+    #[must_use]
+    pub fn get(&self, x: u32, y: u32) -> [f64; 3] {
+        self.data[(y * self.width + x) as usize]
+    }
+
+    /// Sum of the three channels at a pixel.
+    #[must_use]
+    pub fn total(&self, x: u32, y: u32) -> f64 {
+        self.get(x, y).iter().sum()
+    }
+}
+
+/// One beam ready for rendering, in the camera frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PreparedBeam {
+    origin: Vector3<f64>,
+    dir: Vector3<f64>,
+    s_end: f64,
+    power_w: f64,
+    c: f64,
+    b: f64,
+    g: f64,
+    rgb: [f64; 3],
+    w0: f64,
+    half_div: f64,
+}
+
+impl PreparedBeam {
+    fn sigma(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, self.s_end);
+        0.5 * (self.w0 * self.w0 + (s * self.half_div).powi(2)).sqrt()
+    }
+}
+
+/// A hull ready for rendering.
+#[derive(Debug, Clone, Copy)]
+struct PreparedHull {
+    hull: Hull,
+    hull_from_camera: Pose,
+    centre: Vector3<f64>,
+}
+
+/// Per-frame constants shared by all rows.
+struct Context<'a> {
+    camera: &'a Camera,
+    roi: Roi,
+    opts: RenderOptions,
+    beams: Vec<PreparedBeam>,
+    /// `[beam][roi row]` → inclusive column interval (absolute), empty when `lo > hi`.
+    beam_rows: Vec<Vec<(i32, i32)>>,
+    hulls: Vec<PreparedHull>,
+    /// `[hull]` → absolute pixel rectangle `(x0, y0, x1, y1)` inclusive.
+    hull_rects: Vec<(i32, i32, i32, i32)>,
+    inv_f: f64,
+    blur2: f64,
+    veil_rgb: [f64; 3],
+    veil_c: f64,
+}
+
+/// One rendered row: background radiance and explicit spans.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Row {
+    /// Background channel radiance of this row (veiling light).
+    pub background: [f64; 3],
+    /// Disjoint, sorted inclusive absolute column spans whose values are explicit.
+    pub spans: Vec<(u32, u32)>,
+    /// Values of the span pixels, concatenated in span order.
+    pub values: Vec<[f64; 3]>,
+}
+
+impl<'a> Context<'a> {
+    fn new(
+        scene: &Scene,
+        camera: &'a Camera,
+        sensor: &SensorParams,
+        opts: RenderOptions,
+        roi: Roi,
+    ) -> Self {
+        let k = camera.intrinsics;
+        let inv_f = 1.0 / (k.fx * k.fy).sqrt();
+        let blur2 = sensor.defocus_sigma_px * sensor.defocus_sigma_px;
+        let mut beams = Vec::new();
+        for (pattern, camera_from_pattern) in &scene.patterns {
+            let coeff = scene.water.coefficients(pattern.wavelength_nm);
+            let c = coeff.attenuation_per_m;
+            let s_end = if c > 0.0 {
+                (-opts.min_relative_power.ln() / c).min(opts.max_beam_length_m)
+            } else {
+                opts.max_beam_length_m
+            };
+            let rgb = sensor.response.rgb(pattern.wavelength_nm);
+            for laser in pattern.lasers() {
+                let l = laser.transformed(camera_from_pattern);
+                beams.push(PreparedBeam {
+                    origin: l.ray.origin.coords,
+                    dir: l.ray.direction.into_inner(),
+                    s_end,
+                    power_w: l.power_w,
+                    c,
+                    b: coeff.scattering_per_m,
+                    g: scene.water.phase_g,
+                    rgb,
+                    w0: l.waist_radius_m,
+                    half_div: 0.5e-3 * l.divergence_mrad,
+                });
+            }
+        }
+        let hulls: Vec<PreparedHull> = scene
+            .hulls
+            .iter()
+            .map(|(hull, camera_from_hull)| PreparedHull {
+                hull: *hull,
+                hull_from_camera: camera_from_hull.inverse(),
+                centre: camera_from_hull.translation.vector,
+            })
+            .collect();
+        let veil = scene.water.veiling;
+        let veil_rgb = sensor.response.rgb(veil.wavelength_nm);
+        let veil_c = scene
+            .water
+            .coefficients(veil.wavelength_nm)
+            .attenuation_per_m;
+        let mut ctx = Self {
+            camera,
+            roi,
+            opts,
+            beams,
+            beam_rows: Vec::new(),
+            hulls,
+            hull_rects: Vec::new(),
+            inv_f,
+            blur2,
+            veil_rgb,
+            veil_c,
+        };
+        ctx.beam_rows = (0..ctx.beams.len()).map(|i| ctx.rasterise(i)).collect();
+        ctx.hull_rects = ctx.hulls.iter().map(|h| ctx.hull_rect(h)).collect();
+        ctx
+    }
+
+    /// Normalised-coordinate bounds of the ROI, padded.
+    fn normalised_bounds(&self) -> (f64, f64, f64, f64) {
+        let r = self.roi;
+        let (x0, y0) = (f64::from(r.x0) - 0.5, f64::from(r.y0) - 0.5);
+        let (x1, y1) = (x0 + f64::from(r.width), y0 + f64::from(r.height));
+        let mut b = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        let n = 16;
+        for i in 0..=n {
+            let t = f64::from(i) / f64::from(n);
+            for p in [
+                Point2::new(x0 + t * (x1 - x0), y0),
+                Point2::new(x0 + t * (x1 - x0), y1),
+                Point2::new(x0, y0 + t * (y1 - y0)),
+                Point2::new(x1, y0 + t * (y1 - y0)),
+            ] {
+                if let Some(q) = self.camera.pixel_to_normalized(p) {
+                    b.0 = b.0.min(q.x);
+                    b.1 = b.1.max(q.x);
+                    b.2 = b.2.min(q.y);
+                    b.3 = b.3.max(q.y);
+                }
+            }
+        }
+        if !b.0.is_finite() {
+            return (-1e3, 1e3, -1e3, 1e3);
+        }
+        let pad = 0.02 * (b.1 - b.0).max(b.3 - b.2);
+        (b.0 - pad, b.1 + pad, b.2 - pad, b.3 + pad)
+    }
+
+    /// Half-width of the band in pixels at arc length `s`, depth `z`.
+    fn band_px(&self, beam: &PreparedBeam, s: f64, z: f64) -> f64 {
+        let sigma_px = beam.sigma(s) / (z.max(self.opts.near_m) * self.inv_f);
+        let se = (sigma_px * sigma_px + 1.0 / 12.0 + self.blur2).sqrt();
+        1.1 * self.opts.band_sigmas * se + 2.0
+    }
+
+    /// The band of rows and columns where beam `i` contributes, per ROI row.
+    fn rasterise(&self, i: usize) -> Vec<(i32, i32)> {
+        let roi = self.roi;
+        let mut rows = vec![(i32::MAX, i32::MIN); roi.height as usize];
+        let beam = &self.beams[i];
+        if beam.power_w <= 0.0 || beam.b <= 0.0 {
+            return rows;
+        }
+        // Clip s ∈ [0, s_end] to the frustum widened by the band (Liang–Barsky).
+        let (xl, xh, yl, yh) = self.normalised_bounds();
+        let pad_n =
+            (1.1 * self.opts.band_sigmas * (1.0 / 12.0 + self.blur2).sqrt() + 2.0) * self.inv_f;
+        let m_world = 1.1 * self.opts.band_sigmas * beam.sigma(beam.s_end);
+        let (o, d) = (beam.origin, beam.dir);
+        let mut lo = 0.0_f64;
+        let mut hi = beam.s_end;
+        // Each constraint: n·p − offset ≤ 0 with p = o + s d.
+        let planes = [
+            (Vector3::new(0.0, 0.0, -1.0), -self.opts.near_m),
+            (
+                Vector3::new(1.0, 0.0, -(xh + pad_n)),
+                m_world * (1.0 + xh * xh).sqrt(),
+            ),
+            (
+                Vector3::new(-1.0, 0.0, xl - pad_n),
+                m_world * (1.0 + xl * xl).sqrt(),
+            ),
+            (
+                Vector3::new(0.0, 1.0, -(yh + pad_n)),
+                m_world * (1.0 + yh * yh).sqrt(),
+            ),
+            (
+                Vector3::new(0.0, -1.0, yl - pad_n),
+                m_world * (1.0 + yl * yl).sqrt(),
+            ),
+        ];
+        for (n, offset) in planes {
+            let f0 = n.dot(&o) - offset;
+            let fd = n.dot(&d);
+            if fd.abs() < 1e-15 {
+                if f0 > 0.0 {
+                    return rows;
+                }
+                continue;
+            }
+            let t = -f0 / fd;
+            if fd > 0.0 {
+                hi = hi.min(t);
+            } else {
+                lo = lo.max(t);
+            }
+            if lo >= hi {
+                return rows;
+            }
+        }
+        let pa = o + d * lo;
+        let pb = o + d * hi;
+        let (Some(qa), Some(qb)) = (
+            self.camera.project(&Point3::from(pa)),
+            self.camera.project(&Point3::from(pb)),
+        ) else {
+            return rows;
+        };
+        let len = (qa - qb).norm();
+        let n = ((len / 48.0).ceil() as usize).clamp(1, 4096);
+        let (za, zb) = (pa.z, pb.z);
+        // Perspective-correct subdivision: uniform steps in the image map to these arc lengths.
+        let s_of = |tau: f64| -> f64 {
+            let t = tau * za / ((1.0 - tau) * zb + tau * za);
+            lo + t * (hi - lo)
+        };
+        let mut s_prev = lo;
+        let mut q_prev = qa;
+        for j in 1..=n {
+            let s_next = if j == n {
+                hi
+            } else {
+                s_of(j as f64 / n as f64)
+            };
+            let p_next = o + d * s_next;
+            let Some(q_next) = self.camera.project(&Point3::from(p_next)) else {
+                s_prev = s_next;
+                continue;
+            };
+            let z_prev = (o + d * s_prev).z;
+            let hw = self
+                .band_px(beam, s_prev, z_prev)
+                .max(self.band_px(beam, s_next, p_next.z));
+            self.mark_capsule(&mut rows, q_prev, q_next, hw);
+            s_prev = s_next;
+            q_prev = q_next;
+        }
+        rows
+    }
+
+    /// Mark the rows and columns of the rectangle of half-width `hw` around segment `a`–`b`,
+    /// extended by `hw` at both ends.
+    fn mark_capsule(&self, rows: &mut [(i32, i32)], a: Point2<f64>, b: Point2<f64>, hw: f64) {
+        let roi = self.roi;
+        let d = b - a;
+        let len = d.norm();
+        let (t, nrm) = if len > 1e-12 {
+            let t = d / len;
+            (t, nalgebra::Vector2::new(-t.y, t.x))
+        } else {
+            (nalgebra::Vector2::x(), nalgebra::Vector2::y())
+        };
+        let ea = a - t * hw;
+        let eb = b + t * hw;
+        let quad = [ea + nrm * hw, eb + nrm * hw, eb - nrm * hw, ea - nrm * hw];
+        let ymin = quad.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+        let ymax = quad.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+        let r0 = f64::from(roi.y0);
+        let r1 = f64::from(roi.y0 + roi.height) - 1.0;
+        let y_lo = ymin.ceil().max(r0);
+        let y_hi = ymax.floor().min(r1);
+        if y_lo > y_hi {
+            return;
+        }
+        let c0 = i64::from(roi.x0);
+        let c1 = i64::from(roi.x0 + roi.width) - 1;
+        let mut y = y_lo;
+        while y <= y_hi {
+            let mut xmin = f64::INFINITY;
+            let mut xmax = f64::NEG_INFINITY;
+            for k in 0..4 {
+                let (p, q) = (quad[k], quad[(k + 1) % 4]);
+                let (y_a, y_b) = (p.y.min(q.y), p.y.max(q.y));
+                if y < y_a || y > y_b {
+                    continue;
+                }
+                if (q.y - p.y).abs() < 1e-12 {
+                    xmin = xmin.min(p.x.min(q.x));
+                    xmax = xmax.max(p.x.max(q.x));
+                } else {
+                    let x = p.x + (y - p.y) * (q.x - p.x) / (q.y - p.y);
+                    xmin = xmin.min(x);
+                    xmax = xmax.max(x);
+                }
+            }
+            if xmin <= xmax {
+                let xa = (xmin.floor() as i64).max(c0);
+                let xb = (xmax.ceil() as i64).min(c1);
+                if xa <= xb {
+                    let r = &mut rows[(y - r0) as usize];
+                    r.0 = r.0.min(xa as i32);
+                    r.1 = r.1.max(xb as i32);
+                }
+            }
+            y += 1.0;
+        }
+    }
+
+    /// Pixel rectangle covering a hull (whole ROI when the camera is near or inside it).
+    fn hull_rect(&self, h: &PreparedHull) -> (i32, i32, i32, i32) {
+        let roi = self.roi;
+        let full = (
+            roi.x0 as i32,
+            roi.y0 as i32,
+            (roi.x0 + roi.width) as i32 - 1,
+            (roi.y0 + roi.height) as i32 - 1,
+        );
+        let r = h.hull.bounding_radius();
+        let camera_from_hull = h.hull_from_camera.inverse();
+        let mut xmin = f64::INFINITY;
+        let mut xmax = f64::NEG_INFINITY;
+        let mut ymin = f64::INFINITY;
+        let mut ymax = f64::NEG_INFINITY;
+        let (a, b) = (h.hull.semi_length_m, h.hull.radius_m);
+        for sx in [-a, a] {
+            for sy in [-b, b] {
+                for sz in [-b, b] {
+                    let p = camera_from_hull * Point3::new(sx, sy, sz);
+                    if p.z <= self.opts.near_m {
+                        if h.centre.norm() < r + 1.0 || p.z > -r {
+                            return full;
+                        }
+                        continue;
+                    }
+                    let Some(q) = self.camera.project(&p) else {
+                        return full;
+                    };
+                    xmin = xmin.min(q.x);
+                    xmax = xmax.max(q.x);
+                    ymin = ymin.min(q.y);
+                    ymax = ymax.max(q.y);
+                }
+            }
+        }
+        if !xmin.is_finite() {
+            return (1, 1, 0, 0);
+        }
+        let clamp =
+            |v: f64, lo: i32, hi: i32| (v as i64).clamp(i64::from(lo), i64::from(hi)) as i32;
+        let x0 = clamp(xmin.floor() - 2.0, full.0, full.2 + 1);
+        let x1 = clamp(xmax.ceil() + 2.0, full.0 - 1, full.2);
+        let y0 = clamp(ymin.floor() - 2.0, full.1, full.3 + 1);
+        let y1 = clamp(ymax.ceil() + 2.0, full.1 - 1, full.3);
+        (x0, y0, x1, y1)
+    }
+
+    /// The unit line-of-sight through a pixel centre, camera frame.
+    fn ray(&self, x: u32, y: u32) -> Option<Vector3<f64>> {
+        let n = self
+            .camera
+            .pixel_to_normalized(Point2::new(f64::from(x), f64::from(y)))?;
+        Some(Vector3::new(n.x, n.y, 1.0).normalize())
+    }
+
+    /// Veiling light along the row's central line of sight.
+    fn background(&self, water: &Water, y: u32) -> [f64; 3] {
+        let k = self.camera.intrinsics;
+        let yn = (f64::from(y) - k.cy) / k.fy;
+        let dy = yn / (1.0 + yn * yn).sqrt();
+        let l = water.veiling.radiance_along(dy);
+        self.veil_rgb.map(|c| c * l)
+    }
+
+    /// Distance to the first hull along a ray, if any.
+    fn hull_hit(&self, v: &Vector3<f64>, x: i32, y: i32) -> Option<(f64, f64)> {
+        let mut best: Option<(f64, f64)> = None;
+        for (h, rect) in self.hulls.iter().zip(&self.hull_rects) {
+            if x < rect.0 || x > rect.2 || y < rect.1 || y > rect.3 {
+                continue;
+            }
+            let o = h.hull_from_camera * Point3::origin();
+            let d = h.hull_from_camera.rotation * v;
+            if let Some(t) = h.hull.intersect(&o, &d)
+                && best.is_none_or(|(bt, _)| t < bt)
+            {
+                best = Some((t, h.hull.albedo));
+            }
+        }
+        best
+    }
+
+    fn render_row(&self, water: &Water, y: u32) -> Row {
+        let yi = y as i32;
+        let ri = (y - self.roi.y0) as usize;
+        let background = self.background(water, y);
+        // Collect intervals: beams, then hulls; merge.
+        let mut iv: Vec<(i32, i32)> = Vec::with_capacity(self.beams.len() + self.hulls.len());
+        for rows in &self.beam_rows {
+            let r = rows[ri];
+            if r.0 <= r.1 {
+                iv.push(r);
+            }
+        }
+        for rect in &self.hull_rects {
+            if yi >= rect.1 && yi <= rect.3 && rect.0 <= rect.2 {
+                iv.push((rect.0, rect.2));
+            }
+        }
+        iv.sort_unstable();
+        let mut spans: Vec<(u32, u32)> = Vec::new();
+        for (a, b) in iv {
+            match spans.last_mut() {
+                Some(last) if a as i64 <= i64::from(last.1) + 1 => last.1 = last.1.max(b as u32),
+                _ => spans.push((a as u32, b as u32)),
+            }
+        }
+        let n: usize = spans.iter().map(|(a, b)| (b - a + 1) as usize).sum();
+        let mut values = Vec::with_capacity(n);
+        for &(a, b) in &spans {
+            for x in a..=b {
+                values.push(self.pixel(water, x, y, ri, background));
+            }
+        }
+        Row {
+            background,
+            spans,
+            values,
+        }
+    }
+
+    fn pixel(&self, water: &Water, x: u32, y: u32, ri: usize, background: [f64; 3]) -> [f64; 3] {
+        let Some(v) = self.ray(x, y) else {
+            return background;
+        };
+        let (xi, yi) = (x as i32, y as i32);
+        let mut out = background;
+        let mut l_max = f64::INFINITY;
+        if !self.hulls.is_empty()
+            && let Some((t, albedo)) = self.hull_hit(&v, xi, yi)
+        {
+            l_max = t;
+            let tr = (-self.veil_c * t).exp();
+            let l_inf = water.veiling.radiance_along(v.y);
+            let l = l_inf * (albedo * tr + (1.0 - tr));
+            out = self.veil_rgb.map(|c| c * l);
+        }
+        for (beam, rows) in self.beams.iter().zip(&self.beam_rows) {
+            let r = rows[ri];
+            if xi < r.0 || xi > r.1 {
+                continue;
+            }
+            let l = beam_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts);
+            if l > 0.0 {
+                for (o, c) in out.iter_mut().zip(beam.rgb) {
+                    *o += l * c;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The single-scattered radiance of one beam along one line of sight (see the module doc), W
+/// m⁻² sr⁻¹ before the sensor's spectral weighting. `l_max` is where the line of sight ends
+/// (a hull, or infinity).
+pub(crate) fn beam_radiance(
+    beam: &PreparedBeam,
+    v: &Vector3<f64>,
+    l_max: f64,
+    inv_f: f64,
+    blur2: f64,
+    opts: &RenderOptions,
+) -> f64 {
+    let o = beam.origin;
+    let bd = beam.dir;
+    let cos_a = v.dot(&bd);
+    let sin2 = (1.0 - cos_a * cos_a).max(0.0);
+    // Closest approach of l v and o + s b (w = 0 − o).
+    let d = -v.dot(&o);
+    let e = -bd.dot(&o);
+    let (l0, s0) = if sin2 > 1e-24 {
+        ((cos_a * e - d) / sin2, (e - cos_a * d) / sin2)
+    } else {
+        (-d, 0.0)
+    };
+    let delta2 = (v * l0 - o - bd * s0).norm_squared();
+    // Limits on u = l − l0.
+    let mut lo = opts.near_m - l0;
+    let mut hi = l_max - l0;
+    if cos_a > 1e-15 {
+        lo = lo.max(-s0 / cos_a);
+        hi = hi.min((beam.s_end - s0) / cos_a);
+    } else if cos_a < -1e-15 {
+        lo = lo.max((beam.s_end - s0) / cos_a);
+        hi = hi.min(-s0 / cos_a);
+    } else if s0 < 0.0 || s0 > beam.s_end {
+        return 0.0;
+    }
+    if lo >= hi || lo.is_nan() || hi.is_nan() {
+        return 0.0;
+    }
+    let uc = 0.0_f64.clamp(
+        lo,
+        if hi.is_finite() {
+            hi
+        } else {
+            lo.max(0.0) + 1.0
+        },
+    );
+    let sigma = beam.sigma(s0 + cos_a * uc);
+    let lc = l0 + uc;
+    let sigma_e2 = sigma * sigma + lc * lc * inv_f * inv_f * (1.0 / 12.0 + blur2);
+    if delta2 > opts.band_sigmas * opts.band_sigmas * sigma_e2 {
+        return 0.0;
+    }
+    let a = sin2 / (2.0 * sigma * sigma);
+    let k = beam.c * (1.0 + cos_a);
+    let e0 = -beam.c * (s0 + l0);
+    let integral = special::gauss_exp_integral(a, k, lo, hi, e0);
+    let sqrt_2pi = (2.0 * std::f64::consts::PI).sqrt();
+    let g_delta = (-delta2 / (2.0 * sigma_e2)).exp() / (sqrt_2pi * sigma_e2.sqrt());
+    let phase = henyey_greenstein(beam.g, -cos_a);
+    beam.b * phase * beam.power_w * g_delta * integral / (sqrt_2pi * sigma)
+}
+
+fn render_rows(
+    scene: &Scene,
+    camera: &Camera,
+    sensor: &SensorParams,
+    roi: Roi,
+    opts: &RenderOptions,
+) -> Vec<Row> {
+    let ctx = Context::new(scene, camera, sensor, *opts, roi);
+    (roi.y0..roi.y0 + roi.height)
+        .into_par_iter()
+        .map(|y| ctx.render_row(&scene.water, y))
+        .collect()
+}
+
+/// The noiseless expected radiance of the whole image.
+#[must_use]
+pub fn render_radiance(scene: &Scene, camera: &Camera, sensor: &SensorParams) -> RadianceImage {
+    render_radiance_roi(
+        scene,
+        camera,
+        sensor,
+        Roi::full(camera),
+        &RenderOptions::default(),
+    )
+}
+
+/// The noiseless expected radiance of a pixel rectangle (output is `roi.width × roi.height`).
+#[must_use]
+pub fn render_radiance_roi(
+    scene: &Scene,
+    camera: &Camera,
+    sensor: &SensorParams,
+    roi: Roi,
+    opts: &RenderOptions,
+) -> RadianceImage {
+    let roi = roi.clipped(camera);
+    let rows = render_rows(scene, camera, sensor, roi, opts);
+    let mut data = Vec::with_capacity((roi.width * roi.height) as usize);
+    for row in &rows {
+        let mut x = roi.x0;
+        let mut k = 0;
+        for &(a, b) in &row.spans {
+            while x < a {
+                data.push(row.background);
+                x += 1;
+            }
+            while x <= b {
+                data.push(row.values[k]);
+                k += 1;
+                x += 1;
+            }
+        }
+        while x < roi.x0 + roi.width {
+            data.push(row.background);
+            x += 1;
+        }
+    }
+    RadianceImage {
+        width: roi.width,
+        height: roi.height,
+        data,
+    }
+}
+
+/// Render the camera's 8-bit RGB image: radiance, then the sensor (vignetting, exposure, shot and
+/// read noise, quantisation), noise seeded by `seed`.
+#[must_use]
+pub fn render(scene: &Scene, camera: &Camera, sensor: &SensorParams, seed: u64) -> RgbImage {
+    render_roi(
+        scene,
+        camera,
+        sensor,
+        seed,
+        Roi::full(camera),
+        &RenderOptions::default(),
+    )
+}
+
+/// [`render`] restricted to a pixel rectangle (output is `roi.width × roi.height`). With a fixed
+/// exposure the result equals the same rectangle cut from the full image, bit for bit; with auto
+/// exposure the brightest pixel of the rectangle sets the exposure.
+#[must_use]
+pub fn render_roi(
+    scene: &Scene,
+    camera: &Camera,
+    sensor: &SensorParams,
+    seed: u64,
+    roi: Roi,
+    opts: &RenderOptions,
+) -> RgbImage {
+    let roi = roi.clipped(camera);
+    let rows = render_rows(scene, camera, sensor, roi, opts);
+    sensor::expose(&rows, camera, sensor, seed, roi)
+}
