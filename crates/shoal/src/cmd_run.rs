@@ -1,11 +1,44 @@
-//! `shoal run` (being built; see the issue tracker).
+//! `shoal run WORLD --out DIR`: run a world file and write `DIR/trajectory.csv` and
+//! `DIR/summary.json` (design.md, "Contract: what a run writes"). Worlds without a controller run
+//! their vehicles open loop with the commands they state (see `run_openloop`).
+//!
+//! Exit codes: 0 the run finished and met its goal (or has none); 1 it diverged or missed its
+//! goal (the files are still written, `success` is false and `reason` says why); 2 the world or
+//! a vehicle file is unusable, or the output cannot be written.
 
+use std::io::IsTerminal;
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use anyhow::Context;
+
+// main.rs declares only the cmd_* modules; the run's engine lives next to this file.
+#[path = "run_openloop.rs"]
+mod run_openloop;
 
 /// Arguments of `shoal run`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The world file (TOML).
+    pub world: PathBuf,
+    /// Output directory; created if missing. Receives trajectory.csv and summary.json.
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
-pub fn run(_args: &Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`shoal run` is not built yet")
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    let world = shoal_world::world::load_world(&args.world)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
+    let progress = std::io::stderr().is_terminal();
+    let outcome = run_openloop::run(&world, &args.out, progress)?;
+    println!("{}", outcome.report);
+    if let Some(err) = &outcome.error {
+        eprintln!("shoal: error: {err}");
+    }
+    Ok(if outcome.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

@@ -3,8 +3,10 @@
 //! valley between the two edges of each slim beam so that thinning leaves one centre line.
 //!
 //! Eq. 5 is printed as `|S_x * I + S_y * I|`; we use the gradient magnitude
-//! `sqrt((S_x * I)² + (S_y * I)²)` (imageproc's `sobel_gradients`), saturated to 8 bits as OpenCV's
-//! `convertScaleAbs` would, which is what "|∇I|" means and does not depend on the beam's direction.
+//! `sqrt((S_x * I)² + (S_y * I)²)`, saturated to 8 bits as OpenCV's `convertScaleAbs` would, which
+//! is what "|∇I|" means and does not depend on the beam's direction. The values are those of
+//! imageproc's `sobel_gradients` (replicated border, magnitude in f32 truncated), computed by a
+//! direct loop that skips all-black bands of rows (5–10× faster on beam images; tested equal).
 
 use image::GrayImage;
 use imageproc::contrast::{ThresholdType, otsu_level, threshold};
@@ -13,10 +15,31 @@ use imageproc::distance_transform::Norm;
 /// Sobel gradient magnitude (Eq. 5), saturated to 0..255.
 #[must_use]
 pub fn sobel_magnitude(grey: &GrayImage) -> GrayImage {
-    let g = imageproc::gradients::sobel_gradients(grey);
+    let (w, h) = (grey.width() as usize, grey.height() as usize);
     let mut out = GrayImage::new(grey.width(), grey.height());
-    for (o, p) in out.pixels_mut().zip(g.pixels()) {
-        o[0] = p[0].min(255) as u8;
+    if w == 0 || h == 0 {
+        return out;
+    }
+    let src = grey.as_raw();
+    let row_has = |y: usize| src[y * w..(y + 1) * w].iter().any(|&v| v != 0);
+    let nonzero: Vec<bool> = (0..h).map(row_has).collect();
+    let dst: &mut [u8] = &mut out;
+    for y in 0..h {
+        let (ya, yb) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        if !(nonzero[ya] || nonzero[y] || nonzero[yb]) {
+            continue;
+        }
+        let (r0, r1, r2) = (&src[ya * w..][..w], &src[y * w..][..w], &src[yb * w..][..w]);
+        for x in 0..w {
+            let (xa, xb) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let p = |r: &[u8], i: usize| i32::from(r[i]);
+            let gx =
+                (p(r0, xb) - p(r0, xa)) + 2 * (p(r1, xb) - p(r1, xa)) + (p(r2, xb) - p(r2, xa));
+            let gy = (p(r2, xa) - p(r0, xa)) + 2 * (p(r2, x) - p(r0, x)) + (p(r2, xb) - p(r0, xb));
+            let (fx, fy) = (gx as f32, gy as f32);
+            let mag = (fx * fx + fy * fy).sqrt() as u16;
+            dst[y * w + x] = mag.min(255) as u8;
+        }
     }
     out
 }
@@ -41,6 +64,32 @@ mod tests {
 
     /// A vertical 3-px bright bar on black: the gradient peaks on both flanks and vanishes in
     /// the bar's centre and far away; Otsu separates the flanks; closing fills the centre.
+    /// The direct loop gives exactly imageproc's Sobel magnitudes (saturated), border included.
+    #[test]
+    fn sobel_matches_imageproc() {
+        let mut g = GrayImage::new(37, 23);
+        let mut s: u32 = 12345;
+        for p in g.pixels_mut() {
+            s = s.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            p[0] = if (s >> 16) % 3 == 0 {
+                0
+            } else {
+                (s >> 20) as u8
+            };
+        }
+        // A black band of rows exercises the skip.
+        for y in 10..16 {
+            for x in 0..37 {
+                g.put_pixel(x, y, Luma([0]));
+            }
+        }
+        let ours = sobel_magnitude(&g);
+        let theirs = imageproc::gradients::sobel_gradients(&g);
+        for (a, b) in ours.pixels().zip(theirs.pixels()) {
+            assert_eq!(a[0], b[0].min(255) as u8);
+        }
+    }
+
     #[test]
     fn bar_edges_binarise_and_close() {
         let mut g = GrayImage::new(21, 9);

@@ -82,7 +82,12 @@ pub type Segment = [i32; 4];
 #[derive(Debug, Default)]
 pub struct Hough {
     accum: Vec<i32>,
+    /// Per angle, the range of ρ bins the last run could have touched (zeroed before the next).
+    dirty: Vec<(usize, usize)>,
+    dims: (usize, usize),
     mask: Vec<u8>,
+    /// Foreground pixels of the prepared image, in raster order.
+    base: Vec<(i32, i32)>,
     points: Vec<(i32, i32)>,
     trig: Vec<f32>,
 }
@@ -90,8 +95,12 @@ pub struct Hough {
 /// Fixed-point shift of the line walk (16.16).
 const SHIFT: i32 = 16;
 
+/// `cvRound` for the values met here (|x| < 2²²): round half to even in single precision.
+/// Adding and removing 1.5·2²³ rounds in the FPU's default mode (to nearest, ties to even) without
+/// a libm call; equal to `round_ties_even` in that range (tested).
 fn cv_round(x: f32) -> i32 {
-    x.round_ties_even() as i32
+    const MAGIC: f32 = 12_582_912.0; // 1.5 · 2^23
+    ((x + MAGIC) - MAGIC) as i32
 }
 
 impl Hough {
@@ -109,10 +118,41 @@ impl Hough {
         height: usize,
         p: &HoughParams,
     ) -> Vec<Segment> {
-        let mut lines = Vec::new();
+        self.run_many(pixels, width, height, std::slice::from_ref(p))
+            .pop()
+            .unwrap_or_default()
+    }
+
+    /// Run PPHT once per parameter set on the same image (each run starts afresh, exactly as
+    /// separate `HoughLinesP` calls would); the image is scanned once. One list per set.
+    pub fn run_many(
+        &mut self,
+        pixels: &[u8],
+        width: usize,
+        height: usize,
+        sets: &[HoughParams],
+    ) -> Vec<Vec<Segment>> {
         if width == 0 || height == 0 || pixels.len() < width * height {
-            return lines;
+            return vec![Vec::new(); sets.len()];
         }
+        self.base.clear();
+        for (y, row) in pixels[..width * height].chunks_exact(width).enumerate() {
+            for (x, &v) in row.iter().enumerate() {
+                if v != 0 {
+                    self.base.push((x as i32, y as i32));
+                }
+            }
+        }
+        self.mask.clear();
+        self.mask.resize(width * height, 0);
+        sets.iter()
+            .map(|p| self.run_prepared(width, height, p))
+            .collect()
+    }
+
+    /// One run on the prepared point list. Invariant: outside the points `mask` is 0.
+    fn run_prepared(&mut self, width: usize, height: usize, p: &HoughParams) -> Vec<Segment> {
+        let mut lines = Vec::new();
         let (rho, theta) = (p.rho as f32, p.theta as f32);
         if !(rho > 0.0 && theta > 0.0 && rho.is_finite() && theta.is_finite()) {
             return lines;
@@ -122,26 +162,47 @@ impl Hough {
         let numrho = cv_round(((width + height) as f32 * 2.0 + 1.0) / rho).max(1) as usize;
         let (w, h) = (width as i32, height as i32);
 
-        self.accum.clear();
-        self.accum.resize(numangle * numrho, 0);
+        if self.dims == (numangle, numrho) {
+            for (n, &(lo, hi)) in self.dirty.iter().enumerate() {
+                self.accum[n * numrho + lo..=n * numrho + hi].fill(0);
+            }
+        } else {
+            self.accum.clear();
+            self.accum.resize(numangle * numrho, 0);
+            self.dims = (numangle, numrho);
+        }
+        self.dirty.clear();
         self.trig.clear();
         for n in 0..numangle {
             let a = n as f64 * f64::from(theta);
             self.trig.push((a.cos() * f64::from(irho)) as f32);
             self.trig.push((a.sin() * f64::from(irho)) as f32);
         }
-        self.mask.clear();
-        self.mask
-            .extend(pixels[..width * height].iter().map(|&v| u8::from(v != 0)));
         self.points.clear();
-        for y in 0..height {
-            for x in 0..width {
-                if self.mask[y * width + x] != 0 {
-                    self.points.push((x as i32, y as i32));
-                }
-            }
+        self.points.extend_from_slice(&self.base);
+        for &(x, y) in &self.base {
+            self.mask[y as usize * width + x as usize] = 1;
         }
         let half = ((numrho - 1) / 2) as i32;
+        // Every vote and unvote is at a foreground pixel, so within the bounding box of the
+        // points; ρ is linear in (x, y), so its extremes per angle are at the box corners.
+        let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
+        for &(x, y) in &self.points {
+            bx0 = bx0.min(x);
+            by0 = by0.min(y);
+            bx1 = bx1.max(x);
+            by1 = by1.max(y);
+        }
+        if !self.points.is_empty() {
+            for n in 0..numangle {
+                let (c, s) = (self.trig[2 * n], self.trig[2 * n + 1]);
+                let rs = [(bx0, by0), (bx0, by1), (bx1, by0), (bx1, by1)]
+                    .map(|(x, y)| cv_round(x as f32 * c + y as f32 * s) + half);
+                let lo = (rs.iter().min().copied().unwrap_or(0) - 1).max(0) as usize;
+                let hi = ((rs.iter().max().copied().unwrap_or(0) + 1) as usize).min(numrho - 1);
+                self.dirty.push((lo, hi));
+            }
+        }
         let mut rng = CvRng::new(u64::MAX);
         let mut count = self.points.len();
         while count > 0 {
@@ -156,9 +217,14 @@ impl Hough {
             let mut max_val = p.threshold - 1;
             let mut max_n = 0usize;
             let (jf, if_) = (j as f32, i as f32);
-            for n in 0..numangle {
-                let r = cv_round(jf * self.trig[2 * n] + if_ * self.trig[2 * n + 1]) + half;
-                let cell = &mut self.accum[n * numrho + r as usize];
+            for (n, (cs, row)) in self
+                .trig
+                .chunks_exact(2)
+                .zip(self.accum.chunks_exact_mut(numrho))
+                .enumerate()
+            {
+                let r = cv_round(jf * cs[0] + if_ * cs[1]) + half;
+                let cell = &mut row[r as usize];
                 *cell += 1;
                 if max_val < *cell {
                     max_val = *cell;
@@ -230,11 +296,13 @@ impl Hough {
                     if self.mask[m] != 0 {
                         if good {
                             let (jf, if_) = (j1 as f32, i1 as f32);
-                            for n in 0..numangle {
-                                let r =
-                                    cv_round(jf * self.trig[2 * n] + if_ * self.trig[2 * n + 1])
-                                        + half;
-                                self.accum[n * numrho + r as usize] -= 1;
+                            for (cs, row) in self
+                                .trig
+                                .chunks_exact(2)
+                                .zip(self.accum.chunks_exact_mut(numrho))
+                            {
+                                let r = cv_round(jf * cs[0] + if_ * cs[1]) + half;
+                                row[r as usize] -= 1;
                             }
                         }
                         self.mask[m] = 0;
@@ -294,6 +362,41 @@ mod tests {
         let mut r = CvRng::new(u64::MAX);
         assert_eq!(r.uniform(0, 10), (s1 as u32 % 10) as i32);
         assert_eq!(r.uniform(5, 5), 5);
+    }
+
+    #[test]
+    fn fast_round_is_round_half_even() {
+        for x in [
+            0.5f32, 1.5, 2.5, -0.5, -1.5, -2.5, 3.49, 3.51, -3.51, 2999.5, -2999.5, 1234.25,
+        ] {
+            assert_eq!(cv_round(x), x.round_ties_even() as i32, "{x}");
+        }
+        let mut v = -6000.0f32;
+        while v < 6000.0 {
+            assert_eq!(cv_round(v), v.round_ties_even() as i32, "{v}");
+            v += 0.125 / 3.0;
+        }
+    }
+
+    /// Reusing one transform across images of different content gives the same as fresh runs
+    /// (the partial clearing of the accumulator is complete).
+    #[test]
+    fn reuse_equals_fresh() {
+        let mut a = GrayImage::new(300, 200);
+        draw(&mut a, (10, 10), (290, 150));
+        draw(&mut a, (20, 190), (250, 5));
+        let mut b = GrayImage::new(300, 200);
+        draw(&mut b, (150, 0), (160, 199));
+        draw(&mut b, (0, 100), (299, 90));
+        let p = HoughParams::paper(30, 60, 10);
+        let mut h = Hough::new();
+        let ra = h.run(a.as_raw(), 300, 200, &p);
+        let rb = h.run(b.as_raw(), 300, 200, &p);
+        let ra2 = h.run(a.as_raw(), 300, 200, &p);
+        assert_eq!(ra, hough_lines_p(&a, &p));
+        assert_eq!(rb, hough_lines_p(&b, &p));
+        assert_eq!(ra, ra2);
+        assert!(!ra.is_empty() && !rb.is_empty());
     }
 
     #[test]

@@ -114,10 +114,11 @@ pub fn detect_lines(
     let skeleton = thinning::zhang_suen(&closed);
     let mut hough = Hough::new();
     let (w, h) = (skeleton.width() as usize, skeleton.height() as usize);
-    let mut segments = Vec::new();
-    for set in params.hough_sets() {
-        segments.extend(hough.run(skeleton.as_raw(), w, h, &set));
-    }
+    let segments: Vec<Segment> = hough
+        .run_many(skeleton.as_raw(), w, h, &params.hough_sets())
+        .into_iter()
+        .flatten()
+        .collect();
     let clusters = cluster(&segments, &params.cluster);
     let lines = strongest(&clusters, 4)
         .into_iter()
