@@ -71,7 +71,7 @@ mod tests {
         let mut s: u32 = 12345;
         for p in g.pixels_mut() {
             s = s.wrapping_mul(1_103_515_245).wrapping_add(12345);
-            p[0] = if (s >> 16) % 3 == 0 {
+            p[0] = if (s >> 16).is_multiple_of(3) {
                 0
             } else {
                 (s >> 20) as u8
