@@ -1,10 +1,472 @@
-//! shoal's default estimator mode. Being built: see the issue tracker.
+//! shoal's default estimator mode: the VIOVG idea (Optica 2022) made as precise as the geometry
+//! allows and robust to real water. Stages, one module each:
+//!
+//! 1. [`colour`]: the matched channel direction of the target's wavelength (the paper's Eq. 4
+//!    weights, from `target.spectral`); excess colour off that direction counts against a pixel,
+//!    so a pattern of another wavelength scores below zero. Grey images (R = G = B) switch the
+//!    colour test off. Lens distortion is removed first by resampling onto the pinhole grid.
+//! 2. [`coarse`]: block averaging, background subtraction (veiling light and its gradient), ridge
+//!    candidates, Hough lines — fast, on a decimated image.
+//! 3. [`ridge`]: sub-pixel lines on the intensity ridge at full resolution in narrow bands,
+//!    robust weighted total least squares, with the (φ, d) covariance of each line.
+//! 4. [`register`] + [`ippe`]: choice of four lines and their registration to the lasers by
+//!    hypotheses, each solved by IPPE (Collins & Bartoli 2014, hand-written) on the crossings;
+//!    non-physical hypotheses (a segment behind its outlet, an outlet behind the camera) dropped.
+//! 5. [`refine`]: Levenberg–Marquardt on the wing-light points and the beam lines together,
+//!    whitened by their covariances; a 6×6 pose covariance.
+//!
+//! **Symmetry rule.** Poses `T` and `T ∘ S` for a symmetry `S` of the pattern ([`model`]) give
+//! the same image when the beams look alike. When `target.relative_power` makes the beams differ,
+//! the twin whose labels best explain the measured beam brightness is taken (compared between
+//! beams seen under similar scattering angles), if it is decisively better. Otherwise — and among
+//! the twins that remain tied — the rule is: **the pattern's +z axis points away from the camera
+//! (R₃₃ > 0), and then the pattern's +y axis is as close as possible to the camera's +y (down),
+//! i.e. the largest R₂₂.** For the paper's pattern (normal +z, wings along x) this is the pattern
+//! seen from behind, upright: `R = I` is the pattern facing the camera like the paper's Fig. 3a.
+//!
+//! **No confident wrong pose.** A pose is returned only if: it lies in front of the camera within
+//! [`PreciseParams::min_range_m`]..[`PreciseParams::max_range_m`]; the whitened χ² per degree of
+//! freedom and the pixel RMS of the line residuals are small; the pose covariance says the
+//! rotation and the range are known well; and no *distinct* (non-twin) pose explains the lines
+//! nearly as well. Otherwise an [`EstimateError`] says which test failed.
 
-use crate::types::{Estimate, EstimateError, Target};
+// `!(x > 0.0)` is used on purpose: it is also true for NaN, which must fail every test.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Hypotheses are small tuples of indices and poses; naming each would add nothing.
+#![allow(clippy::type_complexity)]
+
+pub mod coarse;
+pub mod colour;
+pub mod ippe;
+pub mod model;
+pub mod refine;
+pub mod register;
+pub mod ridge;
+
+use image::RgbImage;
+use nalgebra::{Point2, Rotation3, Translation3, UnitQuaternion, Vector2};
+use shoal_math::Pose;
+
+use crate::types::{Estimate, EstimateError, ImageLine, Target};
+use coarse::CoarseParams;
+use colour::Matched;
+use ippe::PlanarPose;
+use model::PatternModel;
+use refine::Pinhole;
+use register::{Candidate, RegisterParams};
+use ridge::{BeamLine, RidgeParams};
+
+/// All parameters of the default mode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreciseParams {
+    pub coarse: CoarseParams,
+    pub ridge: RidgeParams,
+    pub register: RegisterParams,
+    /// Colour test: largest ratio of off-signature to on-signature excess colour.
+    pub max_off_ratio: f32,
+    /// Plausible range of the pattern, metres.
+    pub min_range_m: f64,
+    pub max_range_m: f64,
+    /// Largest whitened χ² per degree of freedom accepted.
+    pub max_chi2_per_dof: f64,
+    /// Largest RMS of the line residuals, pixels.
+    pub max_line_rms_px: f64,
+    /// Largest one-sigma rotation uncertainty accepted, radians.
+    pub max_rotation_sigma: f64,
+    /// Largest one-sigma translation uncertainty accepted, as a fraction of the range.
+    pub max_translation_sigma: f64,
+    /// A distinct pose within this χ² of the best makes the answer ambiguous …
+    pub ambiguity_chi2: f64,
+    /// … if it differs by more than this rotation (radians) or relative translation.
+    pub ambiguity_rotation: f64,
+    pub ambiguity_translation: f64,
+    /// Brightness decides between symmetric twins when its mismatch is lower by this much.
+    pub power_margin: f64,
+    /// Beams count as seen under similar scattering angles below this |Δ cos|.
+    pub power_max_dcos: f64,
+    /// Fewest pixels on each side of an image.
+    pub min_image_side: u32,
+}
+
+impl Default for PreciseParams {
+    fn default() -> Self {
+        Self {
+            coarse: CoarseParams::default(),
+            ridge: RidgeParams::default(),
+            register: RegisterParams::default(),
+            max_off_ratio: 1.0,
+            min_range_m: 0.2,
+            max_range_m: 200.0,
+            max_chi2_per_dof: 40.0,
+            max_line_rms_px: 1.5,
+            max_rotation_sigma: 3f64.to_radians(),
+            max_translation_sigma: 0.01,
+            ambiguity_chi2: 9.0,
+            ambiguity_rotation: 3f64.to_radians(),
+            ambiguity_translation: 0.01,
+            power_margin: 0.15,
+            power_max_dcos: 0.15,
+            min_image_side: 16,
+        }
+    }
+}
+
+/// What the detector saw, for diagnostics and tests.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection {
+    /// Refined beam lines in undistorted pixel coordinates.
+    pub lines: Vec<BeamLine>,
+    /// Robust per-pixel noise sigma of the matched signal, DN.
+    pub pixel_sigma: f32,
+}
+
+/// Run the default pipeline with default parameters.
+pub fn estimate(image: &RgbImage, target: &Target) -> Result<Estimate, EstimateError> {
+    estimate_with(image, target, &PreciseParams::default())
+}
+
+/// Detect and refine the target-colour beam lines (stages 1–3).
+pub fn detect(
+    image: &RgbImage,
+    target: &Target,
+    params: &PreciseParams,
+) -> Result<Detection, EstimateError> {
+    let cam = &target.camera;
+    let (w, h) = image.dimensions();
+    if w != cam.width() || h != cam.height() {
+        return Err(EstimateError::SizeMismatch {
+            width: w,
+            height: h,
+            cam_width: cam.width(),
+            cam_height: cam.height(),
+        });
+    }
+    if w < params.min_image_side || h < params.min_image_side {
+        return Err(EstimateError::NoBeams {
+            detail: format!(
+                "image {w}×{h} is too small (need ≥ {0}×{0} pixels)",
+                params.min_image_side
+            ),
+        });
+    }
+    let undistorted;
+    let img = match cam.distortion {
+        Some(d) if d != shoal_math::Distortion::default() => {
+            undistorted = colour::undistort(image, cam);
+            &undistorted
+        }
+        _ => image,
+    };
+    let grey = colour::is_grey(img);
+    let matched = Matched::new(
+        target.spectral.grey_weights(target.wavelength_nm),
+        !grey,
+        params.max_off_ratio,
+    );
+    let coarse = coarse::detect(img, &matched, &params.coarse);
+    if coarse.lines.is_empty() {
+        return Err(EstimateError::NoBeams {
+            detail: format!(
+                "no line of the target's colour among {} candidate blocks",
+                coarse.candidates
+            ),
+        });
+    }
+    let block = f64::from(coarse::block_factor(h, &params.coarse));
+    let mut lines: Vec<BeamLine> = Vec::new();
+    for (i, c) in coarse.lines.iter().enumerate() {
+        let others: Vec<_> = coarse
+            .lines
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, l)| *l)
+            .collect();
+        if let Some(l) = ridge::refine(
+            img,
+            &matched,
+            coarse.pixel_sigma,
+            c,
+            &others,
+            block,
+            &params.ridge,
+        ) {
+            lines.push(l);
+        }
+    }
+    // Merge duplicates (one beam found twice): nearly the same line, keep the better supported.
+    lines.sort_by_key(|l| std::cmp::Reverse(l.sections));
+    let mut kept: Vec<BeamLine> = Vec::new();
+    for l in lines {
+        let dup = kept.iter().any(|k| {
+            let cos = k.normal.dot(&l.normal).abs();
+            let mid = (l.a + l.b) / 2.0;
+            cos > 0.9998 && k.distance(mid).abs() < 3.0
+        });
+        if !dup {
+            kept.push(l);
+        }
+    }
+    // Strongest first: supported length × SNR.
+    kept.sort_by(|a, b| {
+        let s = |l: &BeamLine| l.sections as f64 * l.peak_snr.max(0.0).sqrt();
+        s(b).total_cmp(&s(a))
+    });
+    Ok(Detection {
+        lines: kept,
+        pixel_sigma: coarse.pixel_sigma,
+    })
+}
+
+fn to_pose(p: &PlanarPose) -> Pose {
+    let r = Rotation3::from_matrix_eps(
+        &p.rotation,
+        1e-13,
+        16,
+        Rotation3::from_matrix_unchecked(p.rotation),
+    );
+    Pose::from_parts(
+        Translation3::from(p.translation),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
+fn rotation_angle(a: &nalgebra::Matrix3<f64>, b: &nalgebra::Matrix3<f64>) -> f64 {
+    let c = ((a.transpose() * b).trace() - 1.0) / 2.0;
+    c.clamp(-1.0, 1.0).acos()
+}
+
+/// Whether `b` is `a ∘ S` for a symmetry `S` (same pose up to the pattern's symmetry).
+fn twins(model: &PatternModel, a: &PlanarPose, b: &PlanarPose, rot_tol: f64, t_tol: f64) -> bool {
+    model.symmetries.iter().any(|s| {
+        let c = register::compose(a, &s.rotation, &s.translation);
+        rotation_angle(&c.rotation, &b.rotation) < rot_tol
+            && (c.translation - b.translation).norm() < t_tol * b.translation.norm().max(1e-9)
+    })
+}
 
 /// Run the default pipeline.
-pub fn estimate(_image: &image::RgbImage, _target: &Target) -> Result<Estimate, EstimateError> {
-    Err(EstimateError::NoBeams {
-        detail: "default mode is not built yet".into(),
-    })
+pub fn estimate_with(
+    image: &RgbImage,
+    target: &Target,
+    params: &PreciseParams,
+) -> Result<Estimate, EstimateError> {
+    let model = PatternModel::new(&target.pattern).ok_or_else(|| EstimateError::Solver {
+        detail: "the pattern has fewer than 4 wing lights".into(),
+    })?;
+    let det = detect(image, target, params)?;
+    let needed = model.origins.len().min(4);
+    if det.lines.len() < needed {
+        return Err(EstimateError::TooFewLines {
+            found: det.lines.len(),
+            needed,
+        });
+    }
+    let ki = target.camera.intrinsics;
+    let k = Pinhole {
+        fx: ki.fx,
+        fy: ki.fy,
+        cx: ki.cx,
+        cy: ki.cy,
+    };
+    let cands = register::candidates(&k, &model, &det.lines, &params.register);
+    let Some(best) = cands.first() else {
+        return Err(EstimateError::Registration {
+            detail: format!(
+                "no physical assignment of {} lines to the pattern's {} lasers",
+                det.lines.len(),
+                model.origins.len()
+            ),
+        });
+    };
+    // Ambiguity: a distinct (non-twin) pose nearly as good.
+    for other in &cands[1..] {
+        if other.refined.chi2 > best.refined.chi2 + params.ambiguity_chi2 {
+            break;
+        }
+        if twins(&model, &best.refined.pose, &other.refined.pose, 1e-3, 1e-3) {
+            continue;
+        }
+        let rot = (0..model.symmetries.len())
+            .map(|i| {
+                let s = &model.symmetries[i];
+                let c = register::compose(&other.refined.pose, &s.rotation, &s.translation);
+                rotation_angle(&c.rotation, &best.refined.pose.rotation)
+            })
+            .fold(f64::MAX, f64::min);
+        let dt = (other.refined.pose.translation.norm() - best.refined.pose.translation.norm())
+            .abs()
+            / best.refined.pose.translation.norm().max(1e-9);
+        if rot > params.ambiguity_rotation || dt > params.ambiguity_translation {
+            return Err(EstimateError::Unreliable {
+                detail: format!(
+                    "two different poses fit the lines (χ² {:.1} and {:.1}, {:.1}° apart)",
+                    best.refined.chi2,
+                    other.refined.chi2,
+                    rot.to_degrees()
+                ),
+            });
+        }
+    }
+    let chosen = choose_twin(&model, &det.lines, best, target, params);
+    gate(&model, &k, best, &chosen.0, params)?;
+    Ok(build_estimate(&model, target, &det.lines, best, &chosen))
+}
+
+/// The symmetric twin of the best candidate picked by brightness, then by the rule.
+fn choose_twin(
+    model: &PatternModel,
+    lines: &[BeamLine],
+    best: &Candidate,
+    target: &Target,
+    params: &PreciseParams,
+) -> (PlanarPose, Vec<(usize, usize)>) {
+    let mut twins: Vec<(PlanarPose, Vec<(usize, usize)>, Option<f64>)> = model
+        .symmetries
+        .iter()
+        .map(|s| {
+            let pose = register::compose(&best.refined.pose, &s.rotation, &s.translation);
+            let assign: Vec<(usize, usize)> = best
+                .assign
+                .iter()
+                .map(|&(l, k)| (l, s.perm.iter().position(|&p| p == k).unwrap_or(k)))
+                .collect();
+            let mismatch = target.relative_power.as_ref().and_then(|p| {
+                register::power_mismatch(model, lines, &assign, &pose, p, params.power_max_dcos)
+            });
+            (pose, assign, mismatch)
+        })
+        .collect();
+    if let Some(lowest) = twins
+        .iter()
+        .filter_map(|t| t.2)
+        .min_by(f64::total_cmp)
+        .filter(|_| twins.iter().all(|t| t.2.is_some()))
+    {
+        twins.retain(|t| t.2.is_some_and(|m| m <= lowest + params.power_margin));
+    }
+    let key = |p: &PlanarPose| (p.rotation[(2, 2)] > 0.0, p.rotation[(1, 1)]);
+    twins
+        .into_iter()
+        .max_by(|a, b| {
+            let (ka, kb) = (key(&a.0), key(&b.0));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        })
+        .map_or_else(|| (best.refined.pose, best.assign.clone()), |t| (t.0, t.1))
+}
+
+fn gate(
+    model: &PatternModel,
+    k: &Pinhole,
+    best: &Candidate,
+    pose: &PlanarPose,
+    params: &PreciseParams,
+) -> Result<(), EstimateError> {
+    let unreliable = |detail: String| Err(EstimateError::Unreliable { detail });
+    let range = pose.translation.norm();
+    if !(range >= params.min_range_m && range <= params.max_range_m) {
+        return unreliable(format!(
+            "range {range:.2} m is outside {}..{} m",
+            params.min_range_m, params.max_range_m
+        ));
+    }
+    if model
+        .wings
+        .iter()
+        .any(|w| (pose.rotation * w.point + pose.translation).z <= 0.0)
+    {
+        return unreliable("a wing light would be behind the camera".into());
+    }
+    let dof = (best.refined.residuals as f64 - 6.0).max(1.0);
+    let chi2_dof = best.refined.chi2 / dof;
+    if chi2_dof > params.max_chi2_per_dof {
+        return unreliable(format!(
+            "the lines do not fit the pattern (χ²/dof = {chi2_dof:.1} > {})",
+            params.max_chi2_per_dof
+        ));
+    }
+    let line_rms = best.problem.line_rms_px(model, &best.refined.pose);
+    if line_rms > params.max_line_rms_px {
+        return unreliable(format!(
+            "beam lines miss the projected beams by {line_rms:.2} px RMS (> {} px)",
+            params.max_line_rms_px
+        ));
+    }
+    let (sr, st) = refine::sigmas(&best.refined.covariance);
+    if !(sr <= params.max_rotation_sigma) {
+        return unreliable(format!(
+            "rotation uncertain by {:.2}° (> {:.2}°)",
+            sr.to_degrees(),
+            params.max_rotation_sigma.to_degrees()
+        ));
+    }
+    if !(st <= params.max_translation_sigma * range) {
+        return unreliable(format!(
+            "translation uncertain by {:.2} % of the range (> {:.2} %)",
+            100.0 * st / range,
+            100.0 * params.max_translation_sigma
+        ));
+    }
+    let _ = k;
+    Ok(())
+}
+
+fn build_estimate(
+    model: &PatternModel,
+    target: &Target,
+    lines: &[BeamLine],
+    best: &Candidate,
+    chosen: &(PlanarPose, Vec<(usize, usize)>),
+) -> Estimate {
+    let (pose, assign) = chosen;
+    let ki = target.camera.intrinsics;
+    let k = Pinhole {
+        fx: ki.fx,
+        fy: ki.fy,
+        cx: ki.cx,
+        cy: ki.cy,
+    };
+    // Undistorted pixel → original (distorted) pixel.
+    let to_image = |p: Vector2<f64>| target.camera.normalized_to_pixel(k.normalise(&p));
+    let mut wing_lights_px = Vec::with_capacity(model.wings.len());
+    let mut sq = 0.0;
+    for wing in &model.wings {
+        let find = |laser: usize| assign.iter().find(|a| a.1 == laser).map(|a| a.0);
+        let projected = k.project(&(pose.rotation * wing.point + pose.translation));
+        let measured = match (find(wing.beams.0), find(wing.beams.1)) {
+            (Some(a), Some(b)) => refine::crossing(&lines[a], &lines[b]).map(|c| c.0),
+            _ => None,
+        };
+        let p = measured.unwrap_or(projected);
+        sq += (p - projected).norm_squared();
+        wing_lights_px.push(to_image(p));
+    }
+    let reprojection_rms_px = (sq / model.wings.len().max(1) as f64).sqrt();
+    let mut ordered: Vec<(usize, usize)> = assign.clone();
+    ordered.sort_by_key(|a| a.1);
+    let image_lines = ordered
+        .iter()
+        .map(|&(li, _)| {
+            let l = &lines[li];
+            let a = to_image(l.a);
+            let b = to_image(l.b);
+            ImageLine {
+                a: Point2::new(a.x, a.y),
+                b: Point2::new(b.x, b.y),
+                covariance: Some(l.covariance),
+            }
+        })
+        .collect();
+    // The covariance of the twin: ω is a left (camera-frame) increment, so it is unchanged;
+    // t likewise.
+    Estimate {
+        camera_from_pattern: to_pose(pose),
+        wing_lights_px: wing_lights_px
+            .into_iter()
+            .map(|p| Point2::new(p.x, p.y))
+            .collect(),
+        lines: image_lines,
+        reprojection_rms_px,
+        covariance: Some(best.refined.covariance),
+    }
 }

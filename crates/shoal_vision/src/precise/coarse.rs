@@ -1,0 +1,464 @@
+//! Coarse beam detection, fast: the image is block-averaged by a factor `s` (a 3-px beam keeps
+//! most of its signal while the noise drops by `s`), a smooth background (per-tile channel
+//! medians, bilinearly interpolated) is subtracted, which removes veiling light and its gradient,
+//! and each block gets the colour score of [`super::colour::Matched`]. Blocks well above the noise
+//! that are ridge maxima across at least one axis become candidates, and a Hough transform over
+//! the candidates (written here: voting, peak, inlier collection, total-least-squares fit,
+//! removal, repeat) yields coarse lines with their extent. Lines are returned in full-resolution
+//! pixel coordinates; they are good to about one block and are refined by [`super::ridge`].
+
+use image::RgbImage;
+
+use super::colour::Matched;
+
+/// Parameters of the coarse detector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoarseParams {
+    /// Decimated image height aimed at (the block factor is `height / target_rows`, ≥ 1).
+    pub target_rows: u32,
+    /// Largest block factor.
+    pub max_factor: u32,
+    /// Background tile side, in blocks.
+    pub tile_blocks: usize,
+    /// Candidate threshold, in robust noise sigmas of the block score.
+    pub threshold_sigma: f32,
+    /// Largest number of candidate blocks kept (the strongest).
+    pub max_candidates: usize,
+    /// Hough angle step, radians.
+    pub theta_step: f64,
+    /// Inlier distance to a Hough line, blocks.
+    pub inlier_blocks: f64,
+    /// Fewest candidate blocks making a line.
+    pub min_votes: u32,
+    /// Largest gap along a line still joining two runs, blocks.
+    pub max_gap_blocks: f64,
+    /// Most lines extracted.
+    pub max_lines: usize,
+}
+
+impl Default for CoarseParams {
+    fn default() -> Self {
+        Self {
+            target_rows: 270,
+            max_factor: 4,
+            tile_blocks: 8,
+            threshold_sigma: 4.5,
+            max_candidates: 12_000,
+            theta_step: 0.5_f64.to_radians(),
+            inlier_blocks: 1.5,
+            min_votes: 9,
+            max_gap_blocks: 30.0,
+            max_lines: 10,
+        }
+    }
+}
+
+/// A coarse line: a point on it, its unit direction and the extent `[t0, t1]` of its support
+/// along the direction, all in full-resolution pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CoarseLine {
+    pub point: [f64; 2],
+    pub dir: [f64; 2],
+    pub t0: f64,
+    pub t1: f64,
+    /// Candidate blocks supporting it.
+    pub votes: u32,
+}
+
+impl CoarseLine {
+    /// Point at along-line coordinate `t`.
+    #[must_use]
+    pub fn at(&self, t: f64) -> [f64; 2] {
+        [
+            self.point[0] + t * self.dir[0],
+            self.point[1] + t * self.dir[1],
+        ]
+    }
+
+    /// Along-line coordinate and signed normal distance of `p`.
+    #[must_use]
+    pub fn coords(&self, p: [f64; 2]) -> (f64, f64) {
+        let dx = p[0] - self.point[0];
+        let dy = p[1] - self.point[1];
+        (
+            dx * self.dir[0] + dy * self.dir[1],
+            -dx * self.dir[1] + dy * self.dir[0],
+        )
+    }
+}
+
+/// What the coarse stage found, plus the noise figures later stages reuse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoarseResult {
+    pub lines: Vec<CoarseLine>,
+    /// Robust noise sigma of the matched signal in one full-resolution pixel.
+    pub pixel_sigma: f32,
+    /// Candidate blocks found.
+    pub candidates: usize,
+}
+
+/// Block factor for an image of this height.
+#[must_use]
+pub fn block_factor(height: u32, params: &CoarseParams) -> u32 {
+    (height / params.target_rows.max(1)).clamp(1, params.max_factor.max(1))
+}
+
+fn median_in_place(v: &mut [f32]) -> f32 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
+    *m
+}
+
+/// Robust sigma of the matched signal in single pixels, from differences of horizontal
+/// neighbours two pixels apart (beams and smooth background cancel), sampled on a sparse grid.
+#[must_use]
+pub fn pixel_noise_sigma(image: &RgbImage, matched: &Matched) -> f32 {
+    let (w, h) = image.dimensions();
+    if w < 3 || h < 1 {
+        return 1.0;
+    }
+    let raw = image.as_raw();
+    let stride = w as usize * 3;
+    let step_y = (h as usize / 96).max(1);
+    let step_x = (w as usize / 192).max(1);
+    let mut diffs = Vec::with_capacity(96 * 192 + 16);
+    for y in (0..h as usize).step_by(step_y) {
+        for x in (0..w as usize - 2).step_by(step_x) {
+            let p = y * stride + x * 3;
+            let q = p + 6;
+            let c = [
+                f32::from(raw[q]) - f32::from(raw[p]),
+                f32::from(raw[q + 1]) - f32::from(raw[p + 1]),
+                f32::from(raw[q + 2]) - f32::from(raw[p + 2]),
+            ];
+            diffs.push(matched.along(c).abs());
+        }
+    }
+    // MAD of a difference of two iid samples: σ·√2·0.6745.
+    let mad = median_in_place(&mut diffs);
+    (mad / (0.6745 * std::f32::consts::SQRT_2)).max(0.3)
+}
+
+/// Block means of the image, `s`×`s` blocks, complete blocks only.
+fn decimate(image: &RgbImage, s: u32) -> (usize, usize, Vec<[f32; 3]>) {
+    let (w, h) = image.dimensions();
+    let (dw, dh) = ((w / s) as usize, (h / s) as usize);
+    let mut acc = vec![[0u32; 3]; dw * dh];
+    let raw = image.as_raw();
+    let stride = w as usize * 3;
+    let s = s as usize;
+    for y in 0..dh * s {
+        let row = &raw[y * stride..y * stride + dw * s * 3];
+        let out = &mut acc[(y / s) * dw..(y / s + 1) * dw];
+        for (bx, cell) in out.iter_mut().enumerate() {
+            let block = &row[bx * s * 3..(bx + 1) * s * 3];
+            for p in block.chunks_exact(3) {
+                cell[0] += u32::from(p[0]);
+                cell[1] += u32::from(p[1]);
+                cell[2] += u32::from(p[2]);
+            }
+        }
+    }
+    let norm = 1.0 / (s * s) as f32;
+    let mean = acc
+        .iter()
+        .map(|c| c.map(|v| v as f32 * norm))
+        .collect::<Vec<_>>();
+    (dw, dh, mean)
+}
+
+/// Smooth background per channel: tile medians, bilinearly interpolated at block centres.
+fn background(dw: usize, dh: usize, blocks: &[[f32; 3]], tile: usize) -> Vec<[f32; 3]> {
+    let tile = tile.max(1);
+    let (tw, th) = (dw.div_ceil(tile), dh.div_ceil(tile));
+    let mut medians = vec![[0f32; 3]; tw * th];
+    let mut buf = Vec::with_capacity(tile * tile);
+    for ty in 0..th {
+        for tx in 0..tw {
+            for c in 0..3 {
+                buf.clear();
+                for y in ty * tile..((ty + 1) * tile).min(dh) {
+                    for x in tx * tile..((tx + 1) * tile).min(dw) {
+                        buf.push(blocks[y * dw + x][c]);
+                    }
+                }
+                medians[ty * tw + tx][c] = median_in_place(&mut buf);
+            }
+        }
+    }
+    let mut out = vec![[0f32; 3]; dw * dh];
+    let half = tile as f32 / 2.0;
+    for y in 0..dh {
+        let fy = ((y as f32 + 0.5 - half) / tile as f32).clamp(0.0, (th - 1) as f32);
+        let y0 = fy.floor() as usize;
+        let y1 = (y0 + 1).min(th - 1);
+        let wy = fy - y0 as f32;
+        for x in 0..dw {
+            let fx = ((x as f32 + 0.5 - half) / tile as f32).clamp(0.0, (tw - 1) as f32);
+            let x0 = fx.floor() as usize;
+            let x1 = (x0 + 1).min(tw - 1);
+            let wx = fx - x0 as f32;
+            let m = |xx: usize, yy: usize| medians[yy * tw + xx];
+            let (a, b, c, d) = (m(x0, y0), m(x1, y0), m(x0, y1), m(x1, y1));
+            let cell = &mut out[y * dw + x];
+            for k in 0..3 {
+                let top = a[k] * (1.0 - wx) + b[k] * wx;
+                let bottom = c[k] * (1.0 - wx) + d[k] * wx;
+                cell[k] = top * (1.0 - wy) + bottom * wy;
+            }
+        }
+    }
+    out
+}
+
+/// Weighted total-least-squares line through points: `(centroid, unit direction)`.
+fn tls(points: &[([f64; 2], f64)]) -> Option<([f64; 2], [f64; 2])> {
+    let sw: f64 = points.iter().map(|p| p.1).sum();
+    if points.len() < 2 || sw <= 0.0 {
+        return None;
+    }
+    let mx = points.iter().map(|p| p.0[0] * p.1).sum::<f64>() / sw;
+    let my = points.iter().map(|p| p.0[1] * p.1).sum::<f64>() / sw;
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (p, w) in points {
+        let (dx, dy) = (p[0] - mx, p[1] - my);
+        sxx += w * dx * dx;
+        sxy += w * dx * dy;
+        syy += w * dy * dy;
+    }
+    // Major axis of the scatter matrix.
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some(([mx, my], [angle.cos(), angle.sin()]))
+}
+
+/// Run the coarse detector.
+#[must_use]
+pub fn detect(image: &RgbImage, matched: &Matched, params: &CoarseParams) -> CoarseResult {
+    let pixel_sigma = pixel_noise_sigma(image, matched);
+    let s = block_factor(image.height(), params);
+    let (dw, dh, blocks) = decimate(image, s);
+    let empty = CoarseResult {
+        lines: Vec::new(),
+        pixel_sigma,
+        candidates: 0,
+    };
+    if dw < 4 || dh < 4 {
+        return empty;
+    }
+    let bg = background(dw, dh, &blocks, params.tile_blocks);
+    let score: Vec<f32> = blocks
+        .iter()
+        .zip(&bg)
+        .map(|(b, g)| matched.score([b[0] - g[0], b[1] - g[1], b[2] - g[2]]))
+        .collect();
+    // Noise of the block score: robust sigma of the along-signature signal.
+    let mut along: Vec<f32> = blocks
+        .iter()
+        .zip(&bg)
+        .step_by(3)
+        .map(|(b, g)| matched.along([b[0] - g[0], b[1] - g[1], b[2] - g[2]]).abs())
+        .collect();
+    let block_sigma = (median_in_place(&mut along) / 0.6745).max(0.05);
+    let threshold = params.threshold_sigma * block_sigma;
+
+    // Candidates: above threshold and a ridge maximum across x or y.
+    let mut cands: Vec<(f32, usize, usize)> = Vec::new();
+    for y in 1..dh - 1 {
+        for x in 1..dw - 1 {
+            let v = score[y * dw + x];
+            if v <= threshold {
+                continue;
+            }
+            let ridge_x = v >= score[y * dw + x - 1] && v >= score[y * dw + x + 1];
+            let ridge_y = v >= score[(y - 1) * dw + x] && v >= score[(y + 1) * dw + x];
+            if ridge_x || ridge_y {
+                cands.push((v, x, y));
+            }
+        }
+    }
+    let n_cands = cands.len();
+    if cands.len() > params.max_candidates {
+        cands.select_nth_unstable_by(params.max_candidates, |a, b| b.0.total_cmp(&a.0));
+        cands.truncate(params.max_candidates);
+        // Deterministic order regardless of selection internals.
+        cands.sort_by_key(|a| (a.2, a.1));
+    }
+    let lines_dec = hough_lines(&cands, dw, dh, params);
+    let sf = f64::from(s);
+    let to_full = |p: [f64; 2]| [(p[0] + 0.5) * sf - 0.5, (p[1] + 0.5) * sf - 0.5];
+    let lines = lines_dec
+        .into_iter()
+        .map(|l| CoarseLine {
+            point: to_full(l.point),
+            dir: l.dir,
+            t0: l.t0 * sf - sf,
+            t1: l.t1 * sf + sf,
+            votes: l.votes,
+        })
+        .collect();
+    CoarseResult {
+        lines,
+        pixel_sigma,
+        candidates: n_cands,
+    }
+}
+
+/// Hough transform over candidate blocks (coordinates in blocks).
+fn hough_lines(
+    cands: &[(f32, usize, usize)],
+    dw: usize,
+    dh: usize,
+    params: &CoarseParams,
+) -> Vec<CoarseLine> {
+    let n_theta = ((std::f64::consts::PI / params.theta_step).round() as usize).max(1);
+    let diag = ((dw * dw + dh * dh) as f64).sqrt().ceil() as usize + 1;
+    let n_rho = 2 * diag + 1;
+    let trig: Vec<(f64, f64)> = (0..n_theta)
+        .map(|i| {
+            let th = i as f64 * std::f64::consts::PI / n_theta as f64;
+            (th.cos(), th.sin())
+        })
+        .collect();
+    let mut acc = vec![0u32; n_theta * n_rho];
+    let rho_bin = |x: f64, y: f64, (c, s): (f64, f64)| -> usize {
+        ((x * c + y * s).round() + diag as f64).clamp(0.0, (n_rho - 1) as f64) as usize
+    };
+    let vote = |acc: &mut [u32], x: f64, y: f64, add: bool| {
+        for (i, &cs) in trig.iter().enumerate() {
+            let cell = &mut acc[i * n_rho + rho_bin(x, y, cs)];
+            if add {
+                *cell += 1;
+            } else {
+                *cell = cell.saturating_sub(1);
+            }
+        }
+    };
+    for &(_, x, y) in cands {
+        vote(&mut acc, x as f64, y as f64, true);
+    }
+    let mut alive = vec![true; cands.len()];
+    let mut lines = Vec::new();
+    while lines.len() < params.max_lines {
+        let Some((best, &votes)) = acc
+            .iter()
+            .enumerate()
+            .max_by_key(|&(i, v)| (*v, usize::MAX - i))
+        else {
+            break;
+        };
+        if votes < params.min_votes {
+            break;
+        }
+        let (ti, ri) = (best / n_rho, best % n_rho);
+        let (c, s) = trig[ti];
+        let rho = ri as f64 - diag as f64;
+        // Inliers of the peak, then a weighted TLS fit and a second collection around it.
+        let mut point = [rho * c, rho * s];
+        let mut dir = [-s, c];
+        let mut inliers: Vec<usize> = Vec::new();
+        for _ in 0..2 {
+            inliers.clear();
+            for (k, &(_, x, y)) in cands.iter().enumerate() {
+                if !alive[k] {
+                    continue;
+                }
+                let dx = x as f64 - point[0];
+                let dy = y as f64 - point[1];
+                if (-dx * dir[1] + dy * dir[0]).abs() <= params.inlier_blocks {
+                    inliers.push(k);
+                }
+            }
+            let pts: Vec<([f64; 2], f64)> = inliers
+                .iter()
+                .map(|&k| {
+                    (
+                        [cands[k].1 as f64, cands[k].2 as f64],
+                        f64::from(cands[k].0),
+                    )
+                })
+                .collect();
+            if let Some((p, d)) = tls(&pts) {
+                point = p;
+                dir = d;
+            }
+        }
+        // Remove the inliers whatever happens, so the loop always progresses.
+        for &k in &inliers {
+            alive[k] = false;
+            vote(&mut acc, cands[k].1 as f64, cands[k].2 as f64, false);
+        }
+        // Cell of the peak itself may keep votes from points that were not inliers of the fitted
+        // line; clear it so it is not picked again.
+        acc[best] = 0;
+        let mut ts: Vec<f64> = inliers
+            .iter()
+            .map(|&k| {
+                (cands[k].1 as f64 - point[0]) * dir[0] + (cands[k].2 as f64 - point[1]) * dir[1]
+            })
+            .collect();
+        ts.sort_by(f64::total_cmp);
+        // Longest chain of runs joined across gaps ≤ max_gap.
+        let mut best_run: Option<(usize, usize)> = None;
+        let mut start = 0;
+        for i in 1..=ts.len() {
+            if i == ts.len() || ts[i] - ts[i - 1] > params.max_gap_blocks {
+                let len = i - start;
+                if best_run.is_none_or(|(a, b)| len > b - a) {
+                    best_run = Some((start, i));
+                }
+                start = i;
+            }
+        }
+        let Some((a, b)) = best_run else { continue };
+        if (b - a) as u32 >= params.min_votes {
+            lines.push(CoarseLine {
+                point,
+                dir,
+                t0: ts[a],
+                t1: ts[b - 1],
+                votes: (b - a) as u32,
+            });
+        }
+    }
+    lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_a_line_on_a_gradient() {
+        // A diagonal beam of 40 DN on a background ramping from 20 to 120 DN.
+        let (w, h) = (640u32, 360u32);
+        let mut img = RgbImage::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let bg = 20.0 + 100.0 * f64::from(x) / f64::from(w);
+                let d = (0.3 * f64::from(x) - f64::from(y) + 100.0) / (1.0f64 + 0.09).sqrt();
+                let v = bg + 40.0 * (-0.5 * d * d / 1.2).exp();
+                let v = v.round() as u8;
+                img.put_pixel(x, y, image::Rgb([v, v, v]));
+            }
+        }
+        let m = Matched::new([1.0, 1.0, 1.0], false, 1.0);
+        let r = detect(&img, &m, &CoarseParams::default());
+        assert_eq!(r.lines.len(), 1, "{:?}", r.lines);
+        let l = r.lines[0];
+        // Direction (1, 0.3) normalised, up to sign.
+        let slope = l.dir[1] / l.dir[0];
+        assert!((slope - 0.3).abs() < 0.02, "slope {slope}");
+        let y_at_0 = l.point[1] - l.point[0] * slope;
+        assert!((y_at_0 - 100.0).abs() < 3.0, "{y_at_0}");
+    }
+
+    #[test]
+    fn flat_noise_free_image_has_no_lines() {
+        let img = RgbImage::from_pixel(320, 240, image::Rgb([30, 60, 90]));
+        let m = Matched::new([0.0, 0.1, 0.9], true, 1.0);
+        assert!(detect(&img, &m, &CoarseParams::default()).lines.is_empty());
+    }
+}

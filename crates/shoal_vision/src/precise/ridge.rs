@@ -1,0 +1,479 @@
+//! Sub-pixel beam lines on the intensity ridge. Around each coarse line the full-resolution image
+//! is cut into cross-sections one pixel apart along the line's major axis (columns for a
+//! near-horizontal line, rows otherwise). In each section the matched signal (excess colour along
+//! the target's signature, over a local baseline from the section's outer samples) gives the
+//! ridge centroid, the integrated signal `S` and the width. Sections whose summed colour is not
+//! the target's, that are too faint, or that come close to another beam (crossings would bias the
+//! centroid) are skipped. The centroids are fitted by weighted total least squares (weights `S²`,
+//! the centroid's inverse variance up to a constant) with Huber then Tukey reweighting on the
+//! residuals, recentring the sections on the fit between passes. The line's covariance of
+//! (angle of the normal, distance) is `s² (JᵀWJ)⁻¹` with `s²` the weighted residual variance.
+
+use image::RgbImage;
+use nalgebra::{Matrix2, Vector2};
+
+use super::coarse::CoarseLine;
+use super::colour::Matched;
+
+/// Parameters of the ridge refinement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RidgeParams {
+    /// Half-width of the first pass window, pixels, on top of the coarse line's uncertainty.
+    pub first_half_width: f64,
+    /// Smallest and largest half-width of the later passes.
+    pub min_half_width: f64,
+    pub max_half_width: f64,
+    /// Window half-width in beam sigmas for the later passes.
+    pub width_sigmas: f64,
+    /// Outer (baseline) samples on each side.
+    pub baseline_samples: usize,
+    /// Section acceptance: integrated signal above this many noise sigmas of the window sum.
+    pub min_section_sigma: f64,
+    /// Extra clearance kept from other beams, pixels.
+    pub clearance_px: f64,
+    /// Fewest accepted sections making a line.
+    pub min_sections: usize,
+    /// Refinement passes.
+    pub passes: usize,
+    /// Tukey biweight tuning constant, robust sigmas.
+    pub tukey_c: f64,
+    /// Floor on the residual sigma used for reweighting, pixels.
+    pub min_residual_sigma: f64,
+}
+
+impl Default for RidgeParams {
+    fn default() -> Self {
+        Self {
+            first_half_width: 4.0,
+            min_half_width: 2.0,
+            max_half_width: 14.0,
+            width_sigmas: 3.0,
+            baseline_samples: 3,
+            min_section_sigma: 4.0,
+            clearance_px: 3.0,
+            min_sections: 12,
+            passes: 3,
+            tukey_c: 4.685,
+            min_residual_sigma: 0.02,
+        }
+    }
+}
+
+/// A refined beam line in (undistorted) pixel coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamLine {
+    /// Unit normal `(cos φ, sin φ)` and distance: the line is `n · p = d`.
+    pub normal: Vector2<f64>,
+    pub d: f64,
+    /// Covariance of `(φ, d)`.
+    pub covariance: Matrix2<f64>,
+    /// End points of the supported part (on the line).
+    pub a: Vector2<f64>,
+    pub b: Vector2<f64>,
+    /// Median integrated cross-section signal (matched DN × px): the beam's brightness.
+    pub brightness: f64,
+    /// Median peak signal over the pixel noise sigma.
+    pub peak_snr: f64,
+    /// Median second-moment width (sigma) of the ridge, pixels.
+    pub width_px: f64,
+    /// Sections used, and RMS of their centroid residuals (pixels).
+    pub sections: usize,
+    pub rms_px: f64,
+}
+
+impl BeamLine {
+    /// Unit direction along the line (normal rotated by +90°).
+    #[must_use]
+    pub fn direction(&self) -> Vector2<f64> {
+        Vector2::new(-self.normal.y, self.normal.x)
+    }
+
+    /// Signed distance of `p` from the line.
+    #[must_use]
+    pub fn distance(&self, p: Vector2<f64>) -> f64 {
+        self.normal.dot(&p) - self.d
+    }
+
+    /// Angle of the normal, radians.
+    #[must_use]
+    pub fn phi(&self) -> f64 {
+        self.normal.y.atan2(self.normal.x)
+    }
+
+    /// Along-line coordinate of `p`.
+    #[must_use]
+    pub fn along(&self, p: Vector2<f64>) -> f64 {
+        self.direction().dot(&p)
+    }
+
+    /// Length of the supported part.
+    #[must_use]
+    pub fn length(&self) -> f64 {
+        (self.b - self.a).norm()
+    }
+}
+
+struct Section {
+    p: Vector2<f64>,
+    weight: f64,
+    signal: f64,
+    peak_snr: f64,
+    width: f64,
+}
+
+/// A line under refinement: point, unit direction, extent.
+#[derive(Clone, Copy)]
+struct Current {
+    point: Vector2<f64>,
+    dir: Vector2<f64>,
+    t0: f64,
+    t1: f64,
+}
+
+/// Whether `p` is too close to `other` to give an unbiased section of the line along `dir`.
+/// Lines within `PARALLEL_SIN` of parallel are not crossings (they are duplicates of the same
+/// beam, or beams converging far away, which the robust fit handles) and never exclude.
+fn line_keepout(other: &CoarseLine, dir: Vector2<f64>, p: Vector2<f64>, clearance: f64) -> bool {
+    const PARALLEL_SIN: f64 = 0.08;
+    if (dir.x * other.dir[1] - dir.y * other.dir[0]).abs() < PARALLEL_SIN {
+        return false;
+    }
+    let (t, n) = other.coords([p.x, p.y]);
+    t >= other.t0 - clearance && t <= other.t1 + clearance && n.abs() < clearance
+}
+
+/// Refine one coarse line; `others` are the other coarse lines (sections near them are skipped).
+#[must_use]
+pub fn refine(
+    image: &RgbImage,
+    matched: &Matched,
+    pixel_sigma: f32,
+    coarse: &CoarseLine,
+    others: &[CoarseLine],
+    block: f64,
+    params: &RidgeParams,
+) -> Option<BeamLine> {
+    let (w, h) = image.dimensions();
+    let raw = image.as_raw();
+    let stride = w as usize * 3;
+    let mut cur = Current {
+        point: Vector2::new(coarse.point[0], coarse.point[1]),
+        dir: Vector2::new(coarse.dir[0], coarse.dir[1]),
+        t0: coarse.t0,
+        t1: coarse.t1,
+    };
+    let mut half = params.first_half_width + 1.5 * block;
+    let mut result = None;
+    for pass in 0..params.passes.max(1) {
+        let r = half.round().max(1.0) as i64;
+        let nb = params.baseline_samples.max(1) as i64;
+        let horizontal = cur.dir.x.abs() >= cur.dir.y.abs();
+        // Walk the major axis.
+        let pa = cur.point + cur.dir * cur.t0;
+        let pb = cur.point + cur.dir * cur.t1;
+        let (m0, m1, limit_major, limit_minor) = if horizontal {
+            (pa.x.min(pb.x), pa.x.max(pb.x), w as i64, h as i64)
+        } else {
+            (pa.y.min(pb.y), pa.y.max(pb.y), h as i64, w as i64)
+        };
+        let m0 = (m0.floor() as i64).max(0);
+        let m1 = (m1.ceil() as i64).min(limit_major - 1);
+        let clearance_base = params.clearance_px + half;
+        let mut sections = Vec::new();
+        let mut values = Vec::with_capacity((2 * (r + nb) + 1) as usize);
+        for m in m0..=m1 {
+            // Minor coordinate of the current line at this major coordinate.
+            let centre = if horizontal {
+                cur.point.y + (m as f64 - cur.point.x) * cur.dir.y / cur.dir.x
+            } else {
+                cur.point.x + (m as f64 - cur.point.y) * cur.dir.x / cur.dir.y
+            };
+            if !centre.is_finite() {
+                continue;
+            }
+            let c0 = centre.round() as i64;
+            let lo = c0 - r - nb;
+            let hi = c0 + r + nb;
+            if lo < 0 || hi >= limit_minor {
+                continue;
+            }
+            let centre_pt = if horizontal {
+                Vector2::new(m as f64, centre)
+            } else {
+                Vector2::new(centre, m as f64)
+            };
+            if others
+                .iter()
+                .any(|o| line_keepout(o, cur.dir, centre_pt, clearance_base + 2.0 * block))
+            {
+                continue;
+            }
+            values.clear();
+            for k in lo..=hi {
+                let (x, y) = if horizontal { (m, k) } else { (k, m) };
+                let i = y as usize * stride + x as usize * 3;
+                values.push([
+                    f32::from(raw[i]),
+                    f32::from(raw[i + 1]),
+                    f32::from(raw[i + 2]),
+                ]);
+            }
+            let nbu = nb as usize;
+            let mut base = [0f32; 3];
+            for v in values[..nbu].iter().chain(&values[values.len() - nbu..]) {
+                for c in 0..3 {
+                    base[c] += v[c];
+                }
+            }
+            let inv = 1.0 / (2 * nbu) as f32;
+            base = base.map(|b| b * inv);
+            let mut sum_c = [0f32; 3];
+            let (mut s0, mut s1, mut s2, mut peak) = (0f64, 0f64, 0f64, f64::MIN);
+            for (j, v) in values[nbu..values.len() - nbu].iter().enumerate() {
+                let c = [v[0] - base[0], v[1] - base[1], v[2] - base[2]];
+                for k in 0..3 {
+                    sum_c[k] += c[k];
+                }
+                let a = f64::from(matched.along(c));
+                let o = (c0 - r + j as i64) as f64 - centre;
+                s0 += a;
+                s1 += a * o;
+                s2 += a * o * o;
+                peak = peak.max(a);
+            }
+            let noise = f64::from(pixel_sigma) * ((2 * r + 1) as f64).sqrt();
+            if s0 <= params.min_section_sigma * noise || !matched.accepts(sum_c) {
+                continue;
+            }
+            let oc = s1 / s0;
+            if oc.abs() > r as f64 {
+                continue;
+            }
+            let width = (s2 / s0 - oc * oc).max(0.0).sqrt();
+            let p = if horizontal {
+                Vector2::new(m as f64, centre + oc)
+            } else {
+                Vector2::new(centre + oc, m as f64)
+            };
+            sections.push(Section {
+                p,
+                weight: s0 * s0,
+                signal: s0,
+                peak_snr: peak / f64::from(pixel_sigma),
+                width,
+            });
+        }
+        if sections.len() < params.min_sections {
+            return result;
+        }
+        let fit = robust_fit(&sections, params)?;
+        // Next pass: recentre, narrow the window to the beam's width, trim the extent to the
+        // supported sections.
+        let mut widths: Vec<f64> = sections.iter().map(|s| s.width).collect();
+        let width = median(&mut widths);
+        let dir = fit.direction();
+        let ts: Vec<f64> = fit.kept.iter().map(|&i| dir.dot(&sections[i].p)).collect();
+        let (tmin, tmax) = ts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &t| (a.min(t), b.max(t)));
+        let foot = fit.normal * fit.d;
+        cur = Current {
+            point: foot,
+            dir,
+            t0: tmin - 2.0 * block,
+            t1: tmax + 2.0 * block,
+        };
+        let mut signals: Vec<f64> = fit.kept.iter().map(|&i| sections[i].signal).collect();
+        let mut snrs: Vec<f64> = fit.kept.iter().map(|&i| sections[i].peak_snr).collect();
+        result = Some(BeamLine {
+            normal: fit.normal,
+            d: fit.d,
+            covariance: fit.covariance,
+            a: foot + dir * tmin,
+            b: foot + dir * tmax,
+            brightness: median(&mut signals),
+            peak_snr: median(&mut snrs),
+            width_px: width,
+            sections: fit.kept.len(),
+            rms_px: fit.rms,
+        });
+        if pass + 1 < params.passes {
+            half =
+                (params.width_sigmas * width).clamp(params.min_half_width, params.max_half_width);
+        }
+    }
+    result
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mid = v.len() / 2;
+    *v.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+struct Fit {
+    normal: Vector2<f64>,
+    d: f64,
+    covariance: Matrix2<f64>,
+    kept: Vec<usize>,
+    rms: f64,
+}
+
+impl Fit {
+    fn direction(&self) -> Vector2<f64> {
+        Vector2::new(-self.normal.y, self.normal.x)
+    }
+}
+
+/// Weighted TLS with Huber (first iteration) then Tukey reweighting.
+fn robust_fit(sections: &[Section], params: &RidgeParams) -> Option<Fit> {
+    let n = sections.len();
+    let mut robust = vec![1.0f64; n];
+    let mut fit: Option<Fit> = None;
+    for iter in 0..6 {
+        let weights: Vec<f64> = sections
+            .iter()
+            .zip(&robust)
+            .map(|(s, r)| s.weight * r)
+            .collect();
+        let sw: f64 = weights.iter().sum();
+        if !(sw > 0.0) {
+            return fit;
+        }
+        let c = sections
+            .iter()
+            .zip(&weights)
+            .fold(Vector2::zeros(), |acc, (s, w)| acc + s.p * *w)
+            / sw;
+        let mut scatter = Matrix2::zeros();
+        for (s, w) in sections.iter().zip(&weights) {
+            let d = s.p - c;
+            scatter += d * d.transpose() * *w;
+        }
+        let angle = 0.5 * (2.0 * scatter[(0, 1)]).atan2(scatter[(0, 0)] - scatter[(1, 1)]);
+        let dir = Vector2::new(angle.cos(), angle.sin());
+        let normal = Vector2::new(-dir.y, dir.x);
+        let d0 = normal.dot(&c);
+        let residuals: Vec<f64> = sections.iter().map(|s| normal.dot(&s.p) - d0).collect();
+        let mut abs: Vec<f64> = residuals.iter().map(|r| r.abs()).collect();
+        let sigma = (1.4826 * median(&mut abs)).max(params.min_residual_sigma);
+        // Covariance about the centroid: parameters (φ, d0) with n = (cos φ, sin φ), residual
+        // r = n·p − d, so J_i = [n'·(p − c), −1] with n' = ∂n/∂φ = (−sin φ, cos φ).
+        let nprime = Vector2::new(-normal.y, normal.x);
+        let (mut jtj, mut rss, mut wsum, mut kept) = (Matrix2::zeros(), 0.0, 0.0, Vec::new());
+        for (i, (s, w)) in sections.iter().zip(&weights).enumerate() {
+            if *w <= 0.0 {
+                continue;
+            }
+            let t = nprime.dot(&(s.p - c));
+            let j = Vector2::new(t, -1.0);
+            jtj += j * j.transpose() * *w;
+            rss += w * residuals[i] * residuals[i];
+            wsum += w;
+            kept.push(i);
+        }
+        let m = kept.len();
+        if m < params.min_sections {
+            return fit;
+        }
+        let s2 = rss / (m as f64 - 2.0).max(1.0);
+        let cov0 = jtj.try_inverse()? * s2;
+        // Move d from the centroid to the origin: d = d0 + n(φ)·c, ∂d/∂φ = n'·c.
+        let tr = Matrix2::new(1.0, 0.0, nprime.dot(&c), 1.0);
+        let covariance = tr * cov0 * tr.transpose();
+        let rms = (rss / wsum).sqrt();
+        // Canonical sign: d ≥ 0.
+        let (normal, d, covariance) = if d0 < 0.0 {
+            // φ → φ + π, d → −d: the cross term changes sign.
+            let mut c = covariance;
+            c[(0, 1)] = -c[(0, 1)];
+            c[(1, 0)] = -c[(1, 0)];
+            (-normal, -d0, c)
+        } else {
+            (normal, d0, covariance)
+        };
+        fit = Some(Fit {
+            normal,
+            d,
+            covariance,
+            kept,
+            rms,
+        });
+        // Reweight for the next iteration.
+        for (r, res) in robust.iter_mut().zip(&residuals) {
+            let u = res / sigma;
+            *r = if iter == 0 {
+                let k = 1.345;
+                if u.abs() <= k { 1.0 } else { k / u.abs() }
+            } else {
+                let v = u / params.tukey_c;
+                if v.abs() < 1.0 {
+                    (1.0 - v * v).powi(2)
+                } else {
+                    0.0
+                }
+            };
+        }
+    }
+    fit
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Gaussian ridge of known line gives back that line to a small fraction of a pixel, with
+    /// a covariance whose scale matches the actual error.
+    #[test]
+    fn recovers_a_gaussian_ridge() {
+        let (w, h) = (400u32, 300u32);
+        let phi: f64 = 1.3;
+        let n = Vector2::new(phi.cos(), phi.sin());
+        let d = 180.0;
+        let mut img = RgbImage::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let dist = n.dot(&Vector2::new(f64::from(x), f64::from(y))) - d;
+                let v = 10.0 + 120.0 * (-0.5 * dist * dist / 1.5).exp();
+                let v = v.round() as u8;
+                img.put_pixel(x, y, image::Rgb([v, v, v]));
+            }
+        }
+        let dir = [-n.y, n.x];
+        // A coarse line off by 2 px and 1°.
+        let p0 = n * (d + 2.0);
+        let rot = 1f64.to_radians();
+        let cdir = [
+            dir[0] * rot.cos() - dir[1] * rot.sin(),
+            dir[0] * rot.sin() + dir[1] * rot.cos(),
+        ];
+        let coarse = CoarseLine {
+            point: [p0.x, p0.y],
+            dir: cdir,
+            t0: -150.0,
+            t1: 150.0,
+            votes: 50,
+        };
+        let m = Matched::new([1.0, 1.0, 1.0], false, 1.0);
+        let line = refine(&img, &m, 1.0, &coarse, &[], 4.0, &RidgeParams::default()).unwrap();
+        let sign = line.normal.dot(&n).signum();
+        assert!((line.phi() - phi).abs() < 1e-3 || sign < 0.0);
+        assert!((line.d * sign - d).abs() < 0.05, "d = {}", line.d);
+        assert!(line.sections > 200);
+        assert!(
+            (line.width_px - 1.5f64.sqrt()).abs() < 0.3,
+            "{}",
+            line.width_px
+        );
+        // The covariance is tightest inside the supported segment: the along-line coordinate
+        // where the normal-offset variance C_dd − 2t C_φd + t² C_φφ is least lies within it.
+        let tc = line.covariance[(0, 1)] / line.covariance[(0, 0)];
+        let (ta, tb) = (line.along(line.a), line.along(line.b));
+        assert!(
+            tc > ta.min(tb) && tc < ta.max(tb),
+            "{tc} outside {ta}..{tb}"
+        );
+    }
+}

@@ -1,0 +1,70 @@
+//! The paper's simulation (Fig. 3): 1920×1080, f = 5600 px, 110 mm square, beams drawn as
+//! anti-aliased 3-px lines; the default mode over the paper's three sweeps must reach the issue's
+//! targets: translation error ≤ 0.5 % (median ≤ 0.2 %), rotation error ≤ 3° for β < 20° and
+//! ≤ 1° for β ≥ 20°.
+#![allow(clippy::unwrap_used)]
+
+mod precise_support;
+
+use precise_support::{errors, paper_camera, paper_lights, paper_pose, paper_style};
+use shoal_vision::{Mode, Target, estimate};
+
+fn run(theta_deg: f64, range_m: f64, yaw_deg: f64) -> (f64, f64) {
+    let camera = paper_camera();
+    let pose = paper_pose(range_m, yaw_deg);
+    let lights = paper_lights(theta_deg, pose, 450.0);
+    let img = paper_style(&camera, &lights, 0.6);
+    if std::env::var_os("SHOAL_SAVE_PNG").is_some() {
+        img.save(format!("/tmp/pv/paper_{theta_deg}_{range_m}_{yaw_deg}.png"))
+            .unwrap();
+    }
+    let target = Target::new(camera, lights.pattern.clone(), 450.0);
+    match estimate(&img, &target, Mode::Default) {
+        Ok(e) => errors(&e.camera_from_pattern, &pose),
+        Err(e) => panic!("θ {theta_deg} R {range_m} β {yaw_deg}: {e}"),
+    }
+}
+
+#[test]
+fn paper_sweeps_meet_the_targets() {
+    let mut points = Vec::new();
+    for theta in [
+        10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0,
+    ] {
+        points.push((theta, 10.0, 0.0));
+    }
+    for r in [2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0] {
+        points.push((30.0, r, 0.0));
+    }
+    for b in [0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0] {
+        points.push((30.0, 10.0, b));
+    }
+    let mut t_errs = Vec::new();
+    for &(th, r, b) in &points {
+        let (et, er) = run(th, r, b);
+        eprintln!(
+            "θ {th:>4} R {r:>4} β {b:>4}: t {:.4} %  rot {:.3}°",
+            100.0 * et,
+            er.to_degrees()
+        );
+        t_errs.push(et);
+        assert!(
+            et <= 0.005,
+            "θ {th} R {r} β {b}: translation error {:.3} %",
+            100.0 * et
+        );
+        let bound = if b < 20.0 { 3.0 } else { 1.0 };
+        assert!(
+            er.to_degrees() <= bound,
+            "θ {th} R {r} β {b}: rotation error {:.3}°",
+            er.to_degrees()
+        );
+    }
+    t_errs.sort_by(f64::total_cmp);
+    let median = t_errs[t_errs.len() / 2];
+    assert!(
+        median <= 0.002,
+        "median translation error {:.3} %",
+        100.0 * median
+    );
+}
