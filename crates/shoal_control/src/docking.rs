@@ -375,7 +375,8 @@ impl DockingController {
     fn axis_demand(&mut self, g: &DockingGeometry, speed: f64, lookahead: f64, dt: f64) -> Demand {
         let sigma = self.params.integral_gain;
         let e = g.cross_track;
-        if sigma > 0.0 && dt > 0.0 && e.is_finite() {
+        // Conditional integration near the axis only (anti-windup, as in guidance).
+        if sigma > 0.0 && dt > 0.0 && e.abs() < 1.0 {
             let arg = e + sigma * self.y_int;
             self.y_int += dt * lookahead * e / (lookahead * lookahead + arg * arg);
             let lim = 2.0 / sigma;

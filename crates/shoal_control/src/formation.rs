@@ -9,6 +9,10 @@
 //! slot swings correctly through turns). With several links (a tail follower watching two
 //! vehicles) the slots are averaged with weights `wᵢ / σᵢ²` from each track's position σ.
 //!
+//! With the [`HeadingReference::LineOfSight`] reference (the default for a torpedo follower
+//! directly behind) the reference direction is the line of sight to the leader, so the follower
+//! pursues it at the commanded range and flies its trail through turns.
+//!
 //! Torpedo followers use the along/across decomposition of the slot error `e` in the slot's
 //! direction of motion (Breivik & Fossen's guided formation, as LOS for a moving target):
 //! speed `u_d = |v_slot| + k_along · e_along` (clamped), course
@@ -76,6 +80,12 @@ pub enum HeadingReference {
     LeaderCourse,
     /// A fixed NED direction, rad.
     Fixed(f64),
+    /// The line of sight from the follower to the watched vehicle: the follower pursues it at
+    /// the commanded range (only for slots directly behind: `RangeBearing` with bearing π, or
+    /// `Level` with across 0 and along < 0). Through turns the follower then flies the leader's
+    /// trail and keeps it centred in its camera, where a rigid slot would swing outwards and put
+    /// the leader ~`atan(range·r/U)` off the bow (18° for 5 m at 0.1 rad/s and 1.5 m/s).
+    LineOfSight,
 }
 
 /// One watched vehicle and the slot relative to it.
@@ -133,7 +143,7 @@ impl FormationParams {
                 },
                 weight: 1.0,
             }],
-            reference: HeadingReference::LeaderCourse,
+            reference: HeadingReference::LineOfSight,
             along_gain: 0.3,
             lookahead: 5.0,
             min_speed: 0.3,
@@ -159,6 +169,7 @@ impl FormationParams {
                 },
                 weight: 1.0,
             }],
+            reference: HeadingReference::LeaderCourse,
             min_speed: 0.0,
             max_speed: 1.0,
             nominal_speed: 0.5,
@@ -208,6 +219,26 @@ impl FormationParams {
         check_range("formation.max_speed", self.max_speed, self.min_speed, 10.0)?;
         check_range("formation.nominal_speed", self.nominal_speed, 0.0, 10.0)?;
         check_range("formation.camera_bearing", self.camera_bearing, -3.2, 3.2)?;
+        if self.reference == HeadingReference::LineOfSight {
+            for (i, l) in self.links.iter().enumerate() {
+                let behind = match l.offset {
+                    FormationOffset::RangeBearing { bearing, .. } => {
+                        (wrap_angle(bearing) - std::f64::consts::PI).abs() < 1e-9
+                            || (wrap_angle(bearing) + std::f64::consts::PI).abs() < 1e-9
+                    }
+                    FormationOffset::Level { along, across, .. } => across == 0.0 && along < 0.0,
+                    FormationOffset::LeaderBody(_) => false,
+                };
+                if !behind {
+                    return Err(ControlError::Invalid {
+                        what: format!("formation.links[{i}].offset"),
+                        message: "the line-of-sight reference needs a slot directly behind \
+                                  (bearing 180°); use the leader's course or heading otherwise"
+                            .into(),
+                    });
+                }
+            }
+        }
         if let HeadingReference::Fixed(a) = self.reference
             && !a.is_finite()
         {
@@ -255,6 +286,7 @@ impl FormationFollower {
             HeadingReference::LeaderHeading => tr.target_yaw(),
             HeadingReference::LeaderCourse => tr.target_course(0.2).unwrap_or(tr.target_yaw()),
             HeadingReference::Fixed(a) => a,
+            HeadingReference::LineOfSight => tr.position.y.atan2(tr.position.x),
         }
     }
 
@@ -271,7 +303,12 @@ impl FormationFollower {
                 _ => Vector3::zeros(),
             },
         };
-        let w_yaw = Vector3::new(0.0, 0.0, tr.angular_velocity.z);
+        // A rigid slot moves with the leader's yaw rate; a line-of-sight slot does not.
+        let w_yaw = if self.params.reference == HeadingReference::LineOfSight {
+            Vector3::zeros()
+        } else {
+            Vector3::new(0.0, 0.0, tr.angular_velocity.z)
+        };
         let sigma2 = (tr.position_sigma * tr.position_sigma).max(1e-4);
         Slot {
             error: tr.position + offset_nav,
@@ -350,7 +387,11 @@ impl FormationFollower {
             };
         }
         let vh = Vector2::new(v.x, v.y);
-        let (chi, slot_speed) = if vh.norm() > 0.2 {
+        let (chi, slot_speed) = if p.reference == HeadingReference::LineOfSight {
+            // Pursuit: steer along the line of sight, at the leader's speed along it.
+            let los = Vector2::new(psi_ref.cos(), psi_ref.sin());
+            (psi_ref, vh.dot(&los).max(0.0))
+        } else if vh.norm() > 0.2 {
             (vh.y.atan2(vh.x), vh.norm())
         } else {
             (psi_ref, vh.norm())
@@ -660,20 +701,22 @@ mod tests {
     }
 
     /// A chain (leader → follower 1 → follower 2, each watching the one ahead) and a second
-    /// follower on the same leader work with independent controllers: on the straight leg every
-    /// link's range error RMS is ≤ 0.3 m.
+    /// follower on the same leader (a wing slot 7 m out at bearing 160°, on the leader's course)
+    /// work with independent controllers: on the straight leg every link's range error RMS is
+    /// ≤ 0.3 m.
     #[test]
     fn chain_and_two_followers_on_one_leader() {
         let vehicles = vec![
             Vehicle::T(Torpedo::new(Vector3::new(0.0, 0.0, 5.0), 0.0, 1.5)),
             Vehicle::T(Torpedo::new(Vector3::new(-5.5, 0.5, 5.0), 0.0, 1.5)),
             Vehicle::T(Torpedo::new(Vector3::new(-11.0, -0.5, 5.0), 0.0, 1.5)),
-            Vehicle::T(Torpedo::new(Vector3::new(-6.0, 6.0, 5.0), 0.0, 1.5)),
+            Vehicle::T(Torpedo::new(Vector3::new(-6.5, 2.0, 5.0), 0.0, 1.5)),
         ];
         let mut wing = torpedo_follower(0, 0.0, 23);
+        wing.controller.params.reference = HeadingReference::LeaderCourse;
         wing.controller.params.links[0].offset = FormationOffset::RangeBearing {
             range: 7.0,
-            bearing: 140f64.to_radians(),
+            bearing: 160f64.to_radians(),
             depth_offset: 0.0,
         };
         let rec = run(

@@ -103,8 +103,9 @@ pub fn lawnmower(p: &LawnmowerParams) -> Result<Vec<Waypoint>, ControlError> {
 /// Parameters of [`LosGuidance`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LosParams {
-    /// Lookahead distance Δ, m (default 6 m ≈ 4.5 REMUS lengths; Fossen recommends 1.5–2.5
-    /// ship lengths for ships, AUVs use more for smoothness).
+    /// Lookahead distance Δ, m (default 8 m ≈ 6 REMUS lengths: Fossen suggests 1.5–2.5 ship
+    /// lengths for ships; a small AUV whose turn takes ~3 s needs more to converge without
+    /// overshoot).
     pub lookahead: f64,
     /// Waypoint acceptance: switch when this close along the track, m (default 3 m).
     pub acceptance_radius: f64,
@@ -112,15 +113,19 @@ pub struct LosParams {
     pub integral_gain: f64,
     /// Bound on |σ y_int|, m (anti-windup; default 5 m).
     pub max_integral: f64,
+    /// The integral only runs while |e| is below this, m (anti-windup after large errors and in
+    /// turns; default 2 m, above the ~1 m offset a 0.2 m/s cross current causes at 1.5 m/s).
+    pub integral_zone: f64,
 }
 
 impl Default for LosParams {
     fn default() -> Self {
         Self {
-            lookahead: 6.0,
+            lookahead: 8.0,
             acceptance_radius: 3.0,
             integral_gain: 0.5,
             max_integral: 5.0,
+            integral_zone: 2.0,
         }
     }
 }
@@ -130,7 +135,8 @@ impl LosParams {
         check_positive("los.lookahead", self.lookahead)?;
         check_range("los.acceptance_radius", self.acceptance_radius, 0.0, 1e6)?;
         check_range("los.integral_gain", self.integral_gain, 0.0, 100.0)?;
-        check_range("los.max_integral", self.max_integral, 0.0, 1e6)
+        check_range("los.max_integral", self.max_integral, 0.0, 1e6)?;
+        check_positive("los.integral_zone", self.integral_zone)
     }
 }
 
@@ -248,7 +254,7 @@ impl LosGuidance {
         let p = &self.params;
         let delta = p.lookahead;
         let sigma = p.integral_gain;
-        if sigma > 0.0 && dt > 0.0 && e.is_finite() {
+        if sigma > 0.0 && dt > 0.0 && e.abs() < p.integral_zone {
             let arg = e + sigma * self.y_int;
             self.y_int += dt * delta * e / (delta * delta + arg * arg);
             let lim = p.max_integral / sigma;
@@ -341,13 +347,14 @@ mod tests {
     }
 
     /// The LOS law's sign: a vehicle to starboard of a northbound path (e > 0) is told to steer
-    /// to port of north, by atan(e/Δ).
+    /// to port of north, by atan(e/Δ) (Δ = 6 m here).
     #[test]
     fn los_law_sign() {
         let mut g = LosGuidance::new(
             vec![Waypoint::new(0.0, 0.0, 5.0), Waypoint::new(100.0, 0.0, 5.0)],
             LosParams {
                 integral_gain: 0.0,
+                lookahead: 6.0,
                 ..LosParams::default()
             },
         )
@@ -359,26 +366,36 @@ mod tests {
     }
 
     /// LOS with the torpedo autopilot on the kinematic model converges to a straight path: from
-    /// 10 m off the line and 45° off its direction, the cross-track error is under 0.1 m after
-    /// 60 s and stays there, and the approach does not overshoot the line by more than 1 m.
+    /// 10 m off the line and heading 45° away from it, plain LOS brings the cross-track error
+    /// under 0.1 m after 60 s and integral LOS (σ = 0.5) after 90 s; neither overshoots the line by more than 1 m.
     #[test]
     fn converges_to_straight_path() {
-        let mut g = LosGuidance::new(
-            vec![Waypoint::new(0.0, 0.0, 5.0), Waypoint::new(500.0, 0.0, 5.0)],
-            LosParams::default(),
-        )
-        .unwrap();
-        let mut v = Torpedo::new(Vector3::new(0.0, 10.0, 5.0), 45f64.to_radians(), 1.5);
-        let mut t = 0.0;
-        let mut min_e = f64::MAX;
-        fly(&mut g, &mut v, 120.0, |out, _| {
-            t += 0.05;
-            min_e = min_e.min(out.cross_track);
-            if t > 60.0 {
-                assert!(out.cross_track.abs() < 0.1, "t {t}: e {}", out.cross_track);
-            }
-        });
-        assert!(min_e > -1.0, "overshoot {min_e}");
+        for (sigma, settle) in [(0.0, 60.0), (0.5, 90.0)] {
+            let mut g = LosGuidance::new(
+                vec![Waypoint::new(0.0, 0.0, 5.0), Waypoint::new(500.0, 0.0, 5.0)],
+                LosParams {
+                    integral_gain: sigma,
+                    ..LosParams::default()
+                },
+            )
+            .unwrap();
+            let mut v = Torpedo::new(Vector3::new(0.0, 10.0, 5.0), 45f64.to_radians(), 1.5);
+            let mut t = 0.0;
+            let mut min_e = f64::MAX;
+            let mut worst_late: f64 = 0.0;
+            fly(&mut g, &mut v, 150.0, |out, _| {
+                t += 0.05;
+                min_e = min_e.min(out.cross_track);
+                if t > settle {
+                    worst_late = worst_late.max(out.cross_track.abs());
+                }
+            });
+            eprintln!(
+                "σ {sigma}: overshoot {min_e:.3} m, worst after {settle} s {worst_late:.3} m"
+            );
+            assert!(worst_late < 0.1, "σ {sigma}: {worst_late}");
+            assert!(min_e > -1.0, "σ {sigma}: overshoot {min_e}");
+        }
     }
 
     /// In a 0.2 m/s cross current, plain LOS steering the heading settles with a steady
@@ -429,6 +446,7 @@ mod tests {
         let mut v = Torpedo::new(Vector3::new(-5.0, 0.0, 4.0), 0.0, 1.5);
         let mut reached = Vec::new();
         let mut finished = false;
+        let mut worst: f64 = 0.0;
         fly(&mut g, &mut v, 260.0, |out, veh| {
             if reached.last() != Some(&out.target_waypoint) {
                 reached.push(out.target_waypoint);
@@ -438,6 +456,7 @@ mod tests {
             // Legs are the segments ending at odd waypoints.
             let seg_len = 80.0;
             if leg_wp % 2 == 1 && seg_len - out.along_track_to_go > 25.0 && !out.finished {
+                worst = worst.max(out.cross_track.abs());
                 assert!(
                     out.cross_track.abs() < 0.5,
                     "leg to wp {leg_wp}: e {} at {:?}",
@@ -446,6 +465,7 @@ mod tests {
                 );
             }
         });
+        eprintln!("lawnmower worst cross-track on legs {worst:.3} m");
         assert_eq!(reached, vec![1, 2, 3, 4, 5]);
         assert!(finished);
     }

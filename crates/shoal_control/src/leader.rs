@@ -30,6 +30,10 @@ pub struct LeaderParams {
     pub speed: f64,
     pub los: LosParams,
     pub mission_end: MissionEnd,
+    /// Largest rate of change of the heading demand, rad/s (default 0.1: a ~15 m turning radius
+    /// at 1.5 m/s, gentle enough for followers 5 m behind to keep the leader in a narrow camera
+    /// view; `f64::INFINITY` = no limit).
+    pub max_heading_rate: f64,
 }
 
 impl Default for LeaderParams {
@@ -38,6 +42,7 @@ impl Default for LeaderParams {
             speed: 1.5,
             los: LosParams::default(),
             mission_end: MissionEnd::ContinueStraight,
+            max_heading_rate: 0.1,
         }
     }
 }
@@ -48,6 +53,7 @@ pub struct LeaderController {
     pub params: LeaderParams,
     guidance: LosGuidance,
     autopilot: Autopilot,
+    heading_cmd: Option<f64>,
 }
 
 impl LeaderController {
@@ -58,10 +64,18 @@ impl LeaderController {
         autopilot: Autopilot,
     ) -> Result<Self, ControlError> {
         check_positive("leader.speed", params.speed)?;
+        if params.max_heading_rate.is_nan() || params.max_heading_rate <= 0.0 {
+            return Err(ControlError::OutOfRange {
+                what: "leader.max_heading_rate".into(),
+                value: params.max_heading_rate,
+                message: "must be > 0 (infinity for no limit)".into(),
+            });
+        }
         Ok(Self {
             params,
             guidance: LosGuidance::new(waypoints, params.los)?,
             autopilot,
+            heading_cmd: None,
         })
     }
 
@@ -84,6 +98,11 @@ impl Controller for LeaderController {
         }
         let stop = out.finished && self.params.mission_end == MissionEnd::Stop;
         let speed = out.speed.unwrap_or(self.params.speed);
+        // Rate-limit the heading demand.
+        let prev = *self.heading_cmd.get_or_insert(nav.yaw());
+        let max_step = self.params.max_heading_rate * input.dt.max(0.0);
+        let heading = wrap_angle(prev + wrap_angle(out.heading - prev).clamp(-max_step, max_step));
+        self.heading_cmd = Some(heading);
         let demand = if stop {
             Demand::Station {
                 position_error: nalgebra::Vector3::new(0.0, 0.0, out.depth - nav.depth),
@@ -93,7 +112,7 @@ impl Controller for LeaderController {
         } else {
             Demand::Course {
                 speed,
-                heading: out.heading,
+                heading,
                 depth: out.depth,
             }
         };
@@ -112,7 +131,7 @@ impl Controller for LeaderController {
                 demand,
                 errors: StatusErrors {
                     cross_track: Some(out.cross_track),
-                    heading: Some(wrap_angle(out.heading - nav.yaw())),
+                    heading: Some(wrap_angle(heading - nav.yaw())),
                     depth: Some(out.depth - nav.depth),
                     ..StatusErrors::default()
                 },
@@ -133,25 +152,18 @@ mod tests {
     use crate::testsim::Torpedo;
     use nalgebra::Vector3;
 
-    /// Through the [`Controller`] trait the leader flies a two-segment mission on the kinematic
-    /// model: it reaches the end (mode `MissionComplete`), the depth follows the waypoints
-    /// (within 0.2 m at the end) and, with `MissionEnd::Stop`, the propeller is stopped.
-    #[test]
-    fn leader_flies_mission_and_stops() {
+    fn fly(params: LeaderParams, seconds: f64) -> (Vec<ControlOutput>, Torpedo) {
         let wps = vec![
             Waypoint::new(0.0, 0.0, 3.0),
             Waypoint::new(60.0, 0.0, 6.0),
             Waypoint::new(60.0, 40.0, 6.0),
         ];
-        let params = LeaderParams {
-            mission_end: MissionEnd::Stop,
-            ..LeaderParams::default()
-        };
         let mut c = LeaderController::new(wps, params, Autopilot::remus100().unwrap()).unwrap();
+        assert_eq!(c.name(), "leader");
         let mut v = Torpedo::new(Vector3::new(0.0, 0.0, 3.0), 0.0, 1.5);
         let dt = 0.05;
-        let mut last = None;
-        for k in 0..(90.0 / dt) as usize {
+        let mut outs = Vec::new();
+        for k in 0..(seconds / dt) as usize {
             let nav = v.nav();
             let out = c.step(&ControlInput {
                 t: k as f64 * dt,
@@ -161,15 +173,49 @@ mod tests {
                 events: ControlEvents::default(),
             });
             v.step(&out.command, dt);
-            last = Some(out);
+            outs.push(out);
         }
-        let last = last.unwrap();
+        (outs, v)
+    }
+
+    /// Through the [`Controller`] trait the leader flies a two-segment mission on the kinematic
+    /// model: it completes the mission, then follows the last line at the last waypoint's depth
+    /// (within 0.1 m, 40 s later), and its heading demand never changes faster than
+    /// `max_heading_rate` (0.1 rad/s).
+    #[test]
+    fn leader_flies_mission() {
+        let (outs, v) = fly(LeaderParams::default(), 120.0);
+        assert_eq!(outs.last().unwrap().status.mode, Mode::MissionComplete);
+        assert!((v.pos.z - 6.0).abs() < 0.1, "depth {}", v.pos.z);
+        let headings: Vec<f64> = outs
+            .iter()
+            .filter_map(|o| match o.status.demand {
+                Demand::Course { heading, .. } => Some(heading),
+                _ => None,
+            })
+            .collect();
+        assert!(
+            headings
+                .windows(2)
+                .all(|w| wrap_angle(w[1] - w[0]).abs() <= 0.1 * 0.05 + 1e-12)
+        );
+    }
+
+    /// With `MissionEnd::Stop` the propeller is stopped once the mission is complete.
+    #[test]
+    fn leader_stops_at_end() {
+        let (outs, _) = fly(
+            LeaderParams {
+                mission_end: MissionEnd::Stop,
+                ..LeaderParams::default()
+            },
+            100.0,
+        );
+        let last = outs.last().unwrap();
         assert_eq!(last.status.mode, Mode::MissionComplete);
-        assert!((v.pos.z - 6.0).abs() < 0.2, "depth {}", v.pos.z);
         assert!(matches!(
             last.command,
             ActuatorCommand::Torpedo { propeller_rate, .. } if propeller_rate == 0.0
         ));
-        assert_eq!(c.name(), "leader");
     }
 }
