@@ -11,7 +11,9 @@
 //!
 //! State machine ([`DockingPhase`]):
 //! - `Searching`: no confirmed track yet → the lost-track behaviour; → `Approach` on `Tracking`.
-//! - `Approach`: LOS on the axis at `approach_speed`; → `Align` when `d ≤ align_distance`.
+//! - `Approach`: LOS on the axis at `approach_speed`, the heading kept within
+//!   `max_bearing_to_station` of the bearing to the mouth so the lights stay in view;
+//!   → `Align` when `d ≤ align_distance`.
 //! - `Align`: LOS at `align_speed`; → `Homing` when `l ≤ homing_lateral` and the heading is within
 //!   `homing_heading` of the axis; abort if `d < min_align_distance` before that.
 //! - `Homing`: LOS at `homing_speed` with the short `homing_lookahead`; abort when the approach
@@ -21,10 +23,15 @@
 //!   `abort_stale_s` (except within `blind_distance` of the mouth in `Homing`, where the camera is
 //!   too close to see the pattern and the prediction is used for up to `terminal_coast_s`); a
 //!   contact without capture (a rim strike).
-//! - `BackOff`: go to the standoff point `m + standoff_distance · a` (frozen in the navigation
-//!   frame at the abort, so it works without a track); `Reorient`: turn to face the station
-//!   again until it is tracked with a heading error under `reorient_heading`, then
-//!   `Approach` with one more retry used; after `max_retries` retries, `Failed` (stop, hold depth).
+//! - `BackOff`: back away to the standoff distance `standoff_distance` on the axis (the mouth
+//!   and axis are frozen in the navigation frame at the abort, so this works without a track):
+//!   a torpedo vehicle goes astern holding the entry heading (a forward U-turn would need a
+//!   turning circle of ~8 m and point the camera away), a fully actuated one flies to the
+//!   standoff point `m + standoff_distance · a` facing the station. `Reorient`: turn to face
+//!   the station until it is tracked with a heading error under `reorient_heading`, then
+//!   `Approach` with one more retry used (a re-orientation longer than `reacquire_timeout_s`
+//!   also uses a retry and backs off again); after `max_retries` retries, `Failed` (stop, hold
+//!   depth).
 
 use nalgebra::Vector3;
 
@@ -109,12 +116,23 @@ pub struct DockingParams {
     pub standoff_distance: f64,
     /// Standoff point reached within this radius, m (default 3).
     pub standoff_radius: f64,
-    /// Back-off speed, m/s (default 1.0).
+    /// Back-off speed, m/s: a torpedo vehicle backs off *astern* at this speed holding the entry
+    /// heading, so its camera keeps the station in view (default 0.5); a fully actuated one
+    /// flies to the standoff point. Re-orientation speed, m/s (default 1.0: the fins need flow
+    /// to turn a torpedo vehicle).
     pub backoff_speed: f64,
+    pub reorient_speed: f64,
+    /// Largest angle between the heading demand and the bearing to the mouth in approach and
+    /// align, rad (default 20°: keeps the station inside the camera's view while converging on
+    /// the axis from a large lateral offset).
+    pub max_bearing_to_station: f64,
     /// Heading error to the station that ends the re-orientation, rad (default 15°).
     pub reorient_heading: f64,
     /// Retries before giving up (default 3).
     pub max_retries: u32,
+    /// Longest re-orientation without re-acquiring the station, s; then the retry counts as
+    /// used and the vehicle backs off again (default 60).
+    pub reacquire_timeout_s: f64,
     /// Behaviour while the station is not (yet) seen.
     pub lost: LostTrackParams,
 }
@@ -145,9 +163,12 @@ impl DockingParams {
             terminal_coast_s: 3.0,
             standoff_distance: 12.0,
             standoff_radius: 3.0,
-            backoff_speed: 1.0,
+            backoff_speed: 0.5,
+            reorient_speed: 1.0,
+            max_bearing_to_station: 20f64.to_radians(),
             reorient_heading: 15f64.to_radians(),
             max_retries: 3,
+            reacquire_timeout_s: 60.0,
             lost: LostTrackParams::torpedo(),
         }
     }
@@ -161,6 +182,7 @@ impl DockingParams {
             align_speed: 0.4,
             homing_speed: 0.3,
             backoff_speed: 0.4,
+            reorient_speed: 0.0,
             standoff_distance: 5.0,
             standoff_radius: 0.5,
             align_distance: 4.0,
@@ -202,10 +224,16 @@ impl DockingParams {
             ("docking.standoff_radius", self.standoff_radius),
             ("docking.backoff_speed", self.backoff_speed),
             ("docking.reorient_heading", self.reorient_heading),
+            (
+                "docking.max_bearing_to_station",
+                self.max_bearing_to_station,
+            ),
+            ("docking.reacquire_timeout_s", self.reacquire_timeout_s),
         ] {
             check_positive(w, x)?;
         }
         check_range("docking.integral_gain", self.integral_gain, 0.0, 100.0)?;
+        check_range("docking.reorient_speed", self.reorient_speed, 0.0, 10.0)?;
         check_range(
             "docking.min_align_distance",
             self.min_align_distance,
@@ -287,6 +315,10 @@ pub struct DockingController {
     /// frozen at the abort.
     standoff_nav: Option<Vector3<f64>>,
     mouth_nav: Option<Vector3<f64>>,
+    axis_nav: Option<Vector3<f64>>,
+    backoff_depth: f64,
+    /// When the current phase was entered, s.
+    phase_t: f64,
     /// Last time the station track was fresh.
     last_fresh_t: Option<f64>,
     /// Phase history for logging.
@@ -305,6 +337,9 @@ impl DockingController {
             y_int: 0.0,
             standoff_nav: None,
             mouth_nav: None,
+            axis_nav: None,
+            backoff_depth: 0.0,
+            phase_t: 0.0,
             last_fresh_t: None,
             history: vec![DockingPhase::Searching],
         })
@@ -354,12 +389,16 @@ impl DockingController {
             self.standoff_nav =
                 Some(nav.position + g.mouth + g.axis * self.params.standoff_distance);
             self.mouth_nav = Some(nav.position + g.mouth);
+            self.axis_nav = Some(g.axis);
         } else if self.standoff_nav.is_none() {
             // Never saw the geometry: back off along the reverse of the current heading.
-            let back = nav.attitude * Vector3::new(-self.params.standoff_distance, 0.0, 0.0);
-            self.standoff_nav = Some(nav.position + Vector3::new(back.x, back.y, 0.0));
+            let fwd = nav.attitude * Vector3::x();
+            let axis = -Vector3::new(fwd.x, fwd.y, 0.0).normalize();
+            self.standoff_nav = Some(nav.position + axis * self.params.standoff_distance);
             self.mouth_nav = Some(nav.position);
+            self.axis_nav = Some(axis);
         }
+        self.backoff_depth = nav.depth;
         if self.retries >= self.params.max_retries {
             self.enter(
                 DockingPhase::Failed,
@@ -413,6 +452,7 @@ impl Controller for DockingController {
         {
             self.last_fresh_t = Some(input.t);
         }
+        let phase_before = self.phase;
         let geo = track
             .filter(|t| t.state != TrackState::Lost)
             .map(|t| DockingGeometry::from_track(&p, t, nav));
@@ -462,9 +502,20 @@ impl Controller for DockingController {
                 }
             }
             DockingPhase::BackOff => {
-                if let Some(s) = self.standoff_nav
-                    && (s - nav.position).xy().norm() <= p.standoff_radius
-                {
+                let reached = if self.autopilot.is_holonomic() {
+                    self.standoff_nav
+                        .is_some_and(|s| (s - nav.position).xy().norm() <= p.standoff_radius)
+                } else {
+                    // Astern along the axis until the capture point is at the standoff distance.
+                    match (self.mouth_nav, self.axis_nav) {
+                        (Some(m), Some(a)) => {
+                            let c = nav.position + nav.attitude * p.capture_point_in_body;
+                            (c - m).dot(&a) >= p.standoff_distance
+                        }
+                        _ => true,
+                    }
+                };
+                if reached {
                     self.enter(DockingPhase::Reorient, &mut notes, "standoff reached");
                 }
             }
@@ -477,9 +528,15 @@ impl Controller for DockingController {
                     self.retries += 1;
                     let n = self.retries;
                     self.enter(DockingPhase::Approach, &mut notes, &format!("retry {n}"));
+                } else if input.t - self.phase_t > p.reacquire_timeout_s {
+                    self.retries += 1;
+                    self.abort(None, nav, &mut notes, "station not re-acquired");
                 }
             }
             DockingPhase::Captured | DockingPhase::Failed => {}
+        }
+        if self.phase != phase_before {
+            self.phase_t = input.t;
         }
         // Demands.
         let hold = Demand::Station {
@@ -500,10 +557,38 @@ impl Controller for DockingController {
                         DockingPhase::Align => (p.align_speed, p.lookahead),
                         _ => (p.homing_speed, p.homing_lookahead),
                     };
-                    self.axis_demand(&g, speed, look, input.dt)
+                    let d = self.axis_demand(&g, speed, look, input.dt);
+                    match d {
+                        // Keep the station in view: clamp the heading around its bearing.
+                        Demand::Course {
+                            speed,
+                            heading,
+                            depth,
+                        } if self.phase != DockingPhase::Homing => {
+                            let to_mouth = g.mouth.y.atan2(g.mouth.x);
+                            let lim = p.max_bearing_to_station;
+                            let off = wrap_angle(heading - to_mouth).clamp(-lim, lim);
+                            Demand::Course {
+                                speed,
+                                heading: wrap_angle(to_mouth + off),
+                                depth,
+                            }
+                        }
+                        other => other,
+                    }
                 }
                 None => hold,
             },
+            DockingPhase::BackOff if !self.autopilot.is_holonomic() => {
+                let a = self
+                    .axis_nav
+                    .unwrap_or_else(|| -(nav.attitude * Vector3::x()));
+                Demand::Course {
+                    speed: -p.backoff_speed,
+                    heading: (-a.y).atan2(-a.x),
+                    depth: self.backoff_depth,
+                }
+            }
             DockingPhase::BackOff => {
                 let s = self.standoff_nav.unwrap_or(nav.position);
                 let m = self.mouth_nav.unwrap_or(nav.position);
@@ -531,7 +616,7 @@ impl Controller for DockingController {
                     }
                 } else {
                     Demand::Course {
-                        speed: p.lost.min_speed.max(0.5),
+                        speed: p.reorient_speed,
                         heading,
                         depth: nav.depth,
                     }
@@ -566,5 +651,377 @@ impl Controller for DockingController {
 
     fn name(&self) -> &'static str {
         "docking"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::ControlEvents;
+    use crate::filter::{Covariance12, FilterGeometry, FilterParams, RelativePoseFilter};
+    use crate::testsim::{Torpedo, Vehicle, Vision};
+    use nalgebra::UnitQuaternion;
+    use shoal_math::Pose;
+
+    const MOUTH_RADIUS: f64 = 0.4;
+
+    /// Result of a docking run.
+    struct Run {
+        controller: DockingController,
+        /// Lateral offset and heading error (rad) when the nose crossed the mouth plane, if it did.
+        at_mouth: Option<(f64, f64)>,
+        final_command: Option<ActuatorCommand>,
+        /// Every status note, in order.
+        notes: Vec<String>,
+    }
+
+    /// A docking run on the kinematic torpedo model: station at (0, 0, 5) with its axis north, the
+    /// vehicle `start` with heading `yaw`. The test world reports capture when the nose crosses
+    /// the mouth plane within the mouth radius, and contact (a rim strike) when it crosses
+    /// outside it. `occluded(t)` hides the lights; `bias` shifts every estimate sideways in the
+    /// camera frame (m).
+    fn run(
+        start: Vector3<f64>,
+        yaw: f64,
+        params: &DockingParams,
+        seconds: f64,
+        occluded: &dyn Fn(f64, DockingPhase) -> bool,
+        bias: f64,
+        seed: u64,
+    ) -> Run {
+        let dt = 0.05;
+        let station = Pose::translation(0.0, 0.0, 5.0);
+        let g = FilterGeometry {
+            body_from_camera: FilterGeometry::forward_camera(0.6, 0.0).body_from_camera,
+            target_from_pattern: Pose::identity(),
+        };
+        let mut vision = Vision::new(g, seed);
+        vision.min_range = 1.5;
+        let mut filter = RelativePoseFilter::new(FilterParams::station(), g, 0).unwrap();
+        let mut c = DockingController::new(*params, Autopilot::remus100().unwrap()).unwrap();
+        let mut v = Vehicle::T(Torpedo::new(start, yaw, 1.0));
+        let mut at_mouth = None;
+        let mut captured = false;
+        let mut contact = false;
+        let mut final_command = None;
+        let mut notes = Vec::new();
+        for k in 0..(seconds / dt) as usize {
+            let t = k as f64 * dt;
+            let nav = v.nav();
+            filter.propagate(t, &nav).unwrap();
+            for mut m in vision.step(k, t, &v.pose(), &station, !occluded(t, c.phase())) {
+                m.camera_from_pattern.translation.vector.x += bias;
+                filter.update(&m).unwrap();
+            }
+            let tracks: Vec<_> = filter.output().into_iter().collect();
+            let out = c.step(&ControlInput {
+                t,
+                dt,
+                nav: &nav,
+                tracks: &tracks,
+                events: ControlEvents { contact, captured },
+            });
+            final_command = Some(out.command.clone());
+            notes.extend(out.status.notes.iter().cloned());
+            if captured || c.phase() == DockingPhase::Failed {
+                break;
+            }
+            v.step(&out.command, dt);
+            // The test world's capture sensor and rim.
+            let nose = v.pose() * nalgebra::Point3::new(0.665, 0.0, 0.0);
+            let lateral = nose.y.hypot(nose.z - 5.0);
+            let crossed = nose.x <= 0.0 && nose.x > -0.5;
+            if crossed && at_mouth.is_none() {
+                at_mouth = Some((lateral, wrap_angle(v.yaw() - std::f64::consts::PI)));
+            }
+            captured = crossed && lateral <= MOUTH_RADIUS;
+            contact = crossed && lateral > MOUTH_RADIUS;
+            if nose.x > 0.5 {
+                at_mouth = None;
+            }
+        }
+        Run {
+            controller: c,
+            at_mouth,
+            final_command,
+            notes,
+        }
+    }
+
+    /// The docking start (10 m out, 1 m lateral, 20° heading error) on vision (10 Hz,
+    /// 0.1 s latency, ±30° camera cone, blind closer than 1.5 m): the controller goes
+    /// searching → approach → align → homing → captured, entering with a lateral error
+    /// ≤ 0.15 m and a heading error ≤ 5°, and stops its propeller once captured.
+    #[test]
+    fn docks_from_offset_start() {
+        use DockingPhase::*;
+        let yaw = std::f64::consts::PI + 20f64.to_radians();
+        let r = run(
+            Vector3::new(10.0, 1.0, 5.0),
+            yaw,
+            &DockingParams::remus100(0),
+            80.0,
+            &|_, _| false,
+            0.0,
+            1,
+        );
+        assert_eq!(
+            r.controller.history(),
+            &[Searching, Approach, Align, Homing, Captured]
+        );
+        let (lat, head) = r.at_mouth.unwrap();
+        eprintln!(
+            "lateral at mouth {lat:.3} m, heading error {:.2}°",
+            head.to_degrees()
+        );
+        assert!(lat <= 0.15, "lateral {lat}");
+        assert!(head.abs() <= 5f64.to_radians(), "heading {head}");
+        assert!(matches!(
+            r.final_command,
+            Some(ActuatorCommand::Torpedo { propeller_rate, .. }) if propeller_rate == 0.0
+        ));
+    }
+
+    /// Losing the estimate during the final approach aborts: an occlusion starting 1 s into
+    /// homing (outside the blind zone) and lasting 6 s makes the vehicle abort, back off to the
+    /// standoff point, re-orient on the station, retry once and then dock.
+    #[test]
+    fn aborts_on_lost_estimate_then_retries_and_docks() {
+        use DockingPhase::*;
+        let yaw = std::f64::consts::PI;
+        let window = std::cell::Cell::new(None::<f64>);
+        let occluded = |t: f64, phase: DockingPhase| {
+            if phase == Homing && window.get().is_none() {
+                window.set(Some(t + 1.0));
+            }
+            window.get().is_some_and(|t0| t >= t0 && t < t0 + 6.0)
+        };
+        let r = run(
+            Vector3::new(12.0, 0.3, 5.0),
+            yaw,
+            &DockingParams::remus100(0),
+            240.0,
+            &occluded,
+            0.0,
+            2,
+        );
+        let h = r.controller.history();
+        eprintln!("{h:?}");
+        assert_eq!(
+            &h[..7],
+            &[
+                Searching, Approach, Align, Homing, BackOff, Reorient, Approach
+            ]
+        );
+        assert_eq!(h.last(), Some(&Captured));
+        assert_eq!(r.controller.retries(), 1);
+        assert!(r.notes.iter().any(|n| n.contains("station estimate lost")));
+    }
+
+    /// Giving up: when every estimate is 1.2 m off sideways, the vehicle homes on the wrong
+    /// axis, the real station leaves the camera's view close in, the estimate is lost and the
+    /// approach aborts — every time; after `max_retries` = 2 retries the third abort fails the
+    /// docking and the propeller stops.
+    #[test]
+    fn gives_up_after_max_retries() {
+        use DockingPhase::*;
+        let params = DockingParams {
+            max_retries: 2,
+            ..DockingParams::remus100(0)
+        };
+        let r = run(
+            Vector3::new(10.0, 0.0, 5.0),
+            std::f64::consts::PI,
+            &params,
+            600.0,
+            &|_, _| false,
+            1.2,
+            3,
+        );
+        let h = r.controller.history();
+        eprintln!("{h:?}");
+        assert_eq!(h.last(), Some(&Failed));
+        assert_eq!(r.controller.retries(), 2);
+        assert_eq!(h.iter().filter(|p| **p == BackOff).count(), 2);
+        let strikes = r
+            .notes
+            .iter()
+            .filter(|n| n.contains("estimate lost"))
+            .count();
+        assert_eq!(strikes, 3, "{:?}", r.notes);
+        assert!(!h.contains(&Captured));
+        assert!(matches!(
+            r.final_command,
+            Some(ActuatorCommand::Torpedo { propeller_rate, .. }) if propeller_rate == 0.0
+        ));
+    }
+
+    /// A synthetic station track: station `ahead` m north of the vehicle (at the origin, heading
+    /// north) and `lateral` m east, its axis pointing south at the vehicle.
+    fn station_track(ahead: f64, lateral: f64, staleness: f64, state: TrackState) -> TrackOutput {
+        let p = Vector3::new(ahead, lateral, 0.0);
+        TrackOutput {
+            target: 0,
+            t: 0.0,
+            state,
+            position: p,
+            position_body: p,
+            velocity: Vector3::zeros(),
+            relative_velocity: Vector3::zeros(),
+            nav_from_target: UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::PI),
+            angular_velocity: Vector3::zeros(),
+            covariance: Covariance12::identity() * 1e-4,
+            position_sigma: 0.02,
+            staleness,
+            consecutive_rejections: 0,
+        }
+    }
+
+    fn step(c: &mut DockingController, t: f64, tr: Option<TrackOutput>) -> ControlOutput {
+        let nav = crate::Navigation::default();
+        let tracks: Vec<_> = tr.into_iter().collect();
+        c.step(&ControlInput {
+            t,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &tracks,
+            events: ControlEvents::default(),
+        })
+    }
+
+    /// State-machine transitions on synthetic tracks: tracked → approach; within the align
+    /// distance → align; aligned → homing; an approach off the cone (1 m lateral at 2.6 m, where
+    /// the corridor is max(0.4, 2.6·tan 15°) = 0.70 m) aborts with "left the cone"; a stale
+    /// estimate in approach aborts; a stale one inside the blind zone during homing does not
+    /// (until the terminal coast time); a contact without capture aborts; capture ends it.
+    #[test]
+    fn transitions_on_synthetic_tracks() {
+        use DockingPhase::*;
+        let mk = || {
+            DockingController::new(DockingParams::remus100(0), Autopilot::remus100().unwrap())
+                .unwrap()
+        };
+        let mut c = mk();
+        step(
+            &mut c,
+            0.0,
+            Some(station_track(10.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), Approach);
+        step(
+            &mut c,
+            0.1,
+            Some(station_track(8.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), Align);
+        step(
+            &mut c,
+            0.2,
+            Some(station_track(7.0, 0.1, 0.0, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), Homing);
+        let out = step(
+            &mut c,
+            0.3,
+            Some(station_track(3.265, 1.0, 0.0, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), BackOff);
+        assert!(out.status.notes.iter().any(|n| n.contains("left the cone")));
+        assert_eq!(out.status.mode.as_str(), "docking_backoff");
+
+        let mut c = mk();
+        step(
+            &mut c,
+            0.0,
+            Some(station_track(10.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        let out = step(
+            &mut c,
+            0.1,
+            Some(station_track(10.0, 0.0, 1.5, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), BackOff);
+        assert!(out.status.notes.iter().any(|n| n.contains("estimate lost")));
+
+        let mut c = mk();
+        step(
+            &mut c,
+            0.0,
+            Some(station_track(10.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        step(
+            &mut c,
+            0.1,
+            Some(station_track(8.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        step(
+            &mut c,
+            0.2,
+            Some(station_track(7.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), Homing);
+        // Nose 1.0 m from the mouth (capture point 0.665 m ahead), estimate 2 s old: coast on.
+        step(
+            &mut c,
+            0.3,
+            Some(station_track(1.665, 0.0, 2.0, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), Homing);
+        // … but not beyond the terminal coast time.
+        step(
+            &mut c,
+            0.4,
+            Some(station_track(1.665, 0.0, 3.5, TrackState::Tracking)),
+        );
+        assert_eq!(c.phase(), BackOff);
+        // A contact without capture (a rim strike) aborts.
+        let mut c = mk();
+        step(
+            &mut c,
+            0.0,
+            Some(station_track(10.0, 0.0, 0.0, TrackState::Tracking)),
+        );
+        let nav = crate::Navigation::default();
+        let tracks = [station_track(9.0, 0.0, 0.0, TrackState::Tracking)];
+        let out = c.step(&ControlInput {
+            t: 0.1,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &tracks,
+            events: ControlEvents {
+                contact: true,
+                captured: false,
+            },
+        });
+        assert_eq!(c.phase(), BackOff);
+        assert!(
+            out.status
+                .notes
+                .iter()
+                .any(|n| n.contains("contact without capture"))
+        );
+        // Capture ends it from any phase.
+        let out = c.step(&ControlInput {
+            t: 0.2,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &tracks,
+            events: ControlEvents {
+                contact: true,
+                captured: true,
+            },
+        });
+        assert_eq!(c.phase(), Captured);
+        assert_eq!(out.status.mode, Mode::Docking(Captured));
+        assert!(
+            DockingParams {
+                cone_half_angle: 2.0,
+                ..DockingParams::remus100(0)
+            }
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("cone_half_angle")
+        );
     }
 }
