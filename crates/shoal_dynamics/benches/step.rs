@@ -1,5 +1,7 @@
 //! 8 REMUS 100 vehicles at 100 Hz: time to simulate one second (100 physics steps).
-//! Real-time factor = 1 s / measured time. Run with `cargo bench -p shoal_dynamics`.
+//! Real-time factor = 1 s / measured time. Run with `cargo bench -p shoal_dynamics`. The vehicles
+//! are 5 m apart, so the default configuration takes the free-flight fast path; the second
+//! benchmark forces rapier's full pipeline every step.
 #![allow(clippy::unwrap_used, missing_docs)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -77,8 +79,8 @@ fn remus() -> VehicleModel {
     .unwrap()
 }
 
-fn world() -> Dynamics {
-    let mut w = Dynamics::new(DynamicsConfig::default()).unwrap();
+fn world(config: DynamicsConfig) -> Dynamics {
+    let mut w = Dynamics::new(config).unwrap();
     let n = 1500.0 * std::f64::consts::TAU / 60.0;
     for i in 0..8 {
         let id = w
@@ -111,7 +113,7 @@ fn world() -> Dynamics {
 }
 
 fn bench(c: &mut Criterion) {
-    let mut w = world();
+    let mut w = world(DynamicsConfig::default());
     c.bench_function("8 vehicles, 1 s of simulation at 100 Hz", |b| {
         b.iter(|| {
             for _ in 0..100 {
@@ -121,5 +123,19 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+fn bench_rapier_every_step(c: &mut Criterion) {
+    let mut w = world(DynamicsConfig {
+        free_flight_fast_path: false,
+        ..DynamicsConfig::default()
+    });
+    c.bench_function("8 vehicles, 1 s at 100 Hz, rapier pipeline every step", |b| {
+        b.iter(|| {
+            for _ in 0..100 {
+                std::hint::black_box(w.step().unwrap());
+            }
+        });
+    });
+}
+
+criterion_group!(benches, bench, bench_rapier_every_step);
 criterion_main!(benches);

@@ -50,6 +50,15 @@ pub struct DynamicsConfig {
     pub added_mass_share: f64,
     /// rapier solver iterations per step (default 4).
     pub solver_iterations: usize,
+    /// Free-flight fast path (default on): while no vehicle is within reach of another collider
+    /// (bounding spheres plus a margin), the step skips rapier's pipeline and integrates the
+    /// bodies with the same scheme rapier uses (its substeps of symplectic Euler); rapier takes
+    /// over whenever a contact is possible. Results agree with rapier's own integration to about
+    /// 1e-7 relative (tested: tests/fast_path.rs) and stay deterministic.
+    pub free_flight_fast_path: bool,
+    /// rapier's continuous collision detection (default off: at 100 Hz a vehicle at 2 m/s moves
+    /// 2 cm per step, the station's wall thickness, and docking speeds are far lower).
+    pub ccd: bool,
     /// A body faster than this (m/s) or spinning faster than `max_rate` is declared diverged.
     pub max_speed: f64,
     /// Angular rate limit for divergence detection, rad/s.
@@ -63,6 +72,8 @@ impl Default for DynamicsConfig {
             substeps: 1,
             added_mass_share: 1.0,
             solver_iterations: 4,
+            ccd: false,
+            free_flight_fast_path: true,
             max_speed: 50.0,
             max_rate: 50.0,
         }
@@ -263,6 +274,7 @@ impl Dynamics {
         world.integration_parameters.dt =
             1.0 / (config.physics_rate_hz * f64::from(config.substeps));
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
+        world.integration_parameters.max_ccd_substeps = usize::from(config.ccd);
         let (cs, cr) = channel();
         let (fs, fr) = channel();
         let (ts, tr) = channel();
@@ -548,11 +560,15 @@ impl Dynamics {
         let h = self.world.integration_parameters.dt;
         let substeps = self.config.substeps;
         for sub in 0..substeps {
+            let free = self.config.free_flight_fast_path && !self.contact_possible(h);
             for i in 0..self.vehicles.len() {
-                self.apply_hydrodynamics(i, h)?;
+                self.apply_hydrodynamics(i, h, free)?;
             }
-            self.world.step_with_events(&(), &self.collector);
-            let t = self.time() + h * f64::from(sub + 1);
+            if !free {
+                self.world.step_with_events(&(), &self.collector);
+            }
+            let t = (self.steps as f64 + f64::from(sub + 1) / f64::from(substeps))
+                / self.config.physics_rate_hz;
             while let Ok(event) = self.collisions.try_recv() {
                 self.record_collision(event, t, &mut report);
             }
@@ -562,6 +578,42 @@ impl Dynamics {
         let t = self.time();
         self.update_docking(t, &mut report);
         Ok(report)
+    }
+
+    /// Could any vehicle touch another collider during a step of `h` seconds? Bounding spheres
+    /// of the hulls and stations, grown by 0.25 m plus twice the distance each vehicle can travel.
+    fn contact_possible(&self, h: f64) -> bool {
+        let spheres: Vec<(Vector3<f64>, f64)> = self
+            .vehicles
+            .iter()
+            .map(|v| {
+                let rb = &self.world.bodies[v.body];
+                let pose = convert::pose_to_na(rb.position());
+                let centre = pose * Point3::new(v.hull.center_x, 0.0, 0.0);
+                let reach = 0.5 * v.hull.length
+                    + 0.25
+                    + 2.0 * convert::to_na(rb.linvel()).norm() * h
+                    + convert::to_na(rb.angvel()).norm() * h * v.hull.length;
+                (centre.coords, reach)
+            })
+            .collect();
+        for (i, a) in spheres.iter().enumerate() {
+            for b in &spheres[i + 1..] {
+                if (a.0 - b.0).norm() < a.1 + b.1 {
+                    return true;
+                }
+            }
+            for st in &self.stations {
+                let p = &st.params;
+                let half = 0.5 * (p.mouth_x() + 2.0 * p.wall_thickness);
+                let centre = p.world_from_station * Point3::new(half - p.wall_thickness, 0.0, 0.0);
+                let radius = half.hypot(p.mouth_radius + p.rim_width + p.wall_thickness);
+                if (a.0 - centre.coords).norm() < a.1 + radius {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Advance by `duration` seconds, rounded to whole physics steps; reports are merged.
@@ -605,7 +657,7 @@ impl Dynamics {
         (pose, shoal_hydro::join(&lin, &ang))
     }
 
-    fn apply_hydrodynamics(&mut self, i: usize, h: f64) -> Result<(), DynamicsError> {
+    fn apply_hydrodynamics(&mut self, i: usize, h: f64, free: bool) -> Result<(), DynamicsError> {
         let (pose, nu) = self.kinematics(&self.vehicles[i]);
         let attitude: UnitQuaternion<f64> = pose.rotation;
         let omega = shoal_hydro::angular(&nu);
@@ -630,9 +682,36 @@ impl Dynamics {
             });
         }
         let lin_acc = shoal_hydro::linear(&acc) + omega.cross(&shoal_hydro::linear(&nu));
+        let rb = &mut self.world.bodies[v.body];
+        if free {
+            // rapier's scheme: per solver substep, v += a h_s, then x += v h_s, R ← exp(ω h_s) R.
+            let n = self.config.solver_iterations;
+            let hs = h / n as f64;
+            let a_lin = attitude * lin_acc;
+            let a_ang = attitude * shoal_hydro::angular(&acc);
+            let mut lin = convert::to_na(rb.linvel());
+            let mut ang = convert::to_na(rb.angvel());
+            let mut pos = pose.translation.vector;
+            let mut rot = pose.rotation;
+            for _ in 0..n {
+                lin += a_lin * hs;
+                ang += a_ang * hs;
+                pos += lin * hs;
+                rot = UnitQuaternion::from_scaled_axis(ang * hs) * rot;
+            }
+            let rot = UnitQuaternion::new_normalize(rot.into_inner());
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            rb.set_position(
+                convert::pose_to_glam(&Isometry3::from_parts(pos.into(), rot)),
+                false,
+            );
+            rb.set_linvel(convert::to_glam(&lin), false);
+            rb.set_angvel(convert::to_glam(&ang), false);
+            return Ok(());
+        }
         let force_world = attitude * (lin_acc * v.rapier_mass);
         let torque_world = attitude * shoal_hydro::angular(&acc).component_mul(&v.rapier_inertia);
-        let rb = &mut self.world.bodies[v.body];
         rb.reset_forces(false);
         rb.reset_torques(false);
         rb.add_force(convert::to_glam(&force_world), true);

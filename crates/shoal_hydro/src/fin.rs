@@ -122,13 +122,26 @@ impl FinParams {
     pub fn wrench(&self, delta: f64, nu_r: &Vector6, rho: f64) -> Vector6 {
         let vp = self.plane_velocity(nu_r);
         let speed2 = vp.norm_squared();
-        let Some(alpha) = self.angle_of_attack(delta, nu_r) else {
+        if speed2 < 1e-18 {
             return Vector6::zeros();
+        }
+        let speed = speed2.sqrt();
+        let vhat = vp / speed;
+        // sin α and cos α of α = β − δ without an atan2: (cos β, sin β) are the flow direction's
+        // components along c₀ and n₀.
+        let n0 = self.span_axis.cross(&self.chord_axis);
+        let (cb, sb) = (vhat.dot(&self.chord_axis), vhat.dot(&n0));
+        #[allow(clippy::float_cmp)] // exact: undeflected and fixed surfaces skip the trigonometry
+        let (sd, cd_) = if delta == 0.0 {
+            (0.0, 1.0)
+        } else {
+            delta.sin_cos()
         };
-        let vhat = vp / speed2.sqrt();
+        let sin_a = sb * cd_ - cb * sd;
+        let cos_a = cb * cd_ + sb * sd;
         let q = 0.5 * rho * self.area * speed2;
-        let cl = self.lift_slope * 0.5 * (2.0 * alpha).sin();
-        let cd = self.drag_cd0 + self.drag_alpha2 * alpha.sin().powi(2);
+        let cl = self.lift_slope * sin_a * cos_a;
+        let cd = self.drag_cd0 + self.drag_alpha2 * sin_a * sin_a;
         let f = -self.span_axis.cross(&vhat) * (q * cl) - vhat * (q * cd);
         crate::join(&f, &self.position.cross(&f))
     }
@@ -221,6 +234,29 @@ mod tests {
             "deflection limited"
         );
         assert_eq!(f.step_angle(0.0, f64::NAN, 0.1), 0.0);
+    }
+
+    #[test]
+    fn wrench_uses_the_angle_of_attack() {
+        // The closed form must agree with C_L = C_Lα ½ sin 2α of the reported α at any angle.
+        let f = rudder();
+        for (delta, nu) in [
+            (0.1, Vector6::new(1.0, 0.3, 0.0, 0.0, 0.0, 0.1)),
+            (-0.2, Vector6::new(-0.5, 0.4, 0.2, 0.1, 0.0, -0.3)),
+            (0.0, Vector6::new(0.0, -1.0, 0.0, 0.0, 0.0, 0.0)),
+        ] {
+            let alpha = f.angle_of_attack(delta, &nu).unwrap();
+            let w = f.wrench(delta, &nu, 1000.0);
+            let v = crate::linear(&nu) + crate::angular(&nu).cross(&f.position);
+            let vp = v - f.span_axis * f.span_axis.dot(&v);
+            let q = 0.5 * 1000.0 * f.area * vp.norm_squared();
+            let lift = -f.span_axis.cross(&vp.normalize())
+                * (q * f.lift_slope * 0.5 * (2.0 * alpha).sin());
+            assert!(
+                (crate::linear(&w) - lift).norm() < 1e-12,
+                "{w:?} vs {lift:?}"
+            );
+        }
     }
 
     #[test]
