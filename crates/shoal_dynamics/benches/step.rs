@@ -128,13 +128,16 @@ fn bench_rapier_every_step(c: &mut Criterion) {
         free_flight_fast_path: false,
         ..DynamicsConfig::default()
     });
-    c.bench_function("8 vehicles, 1 s at 100 Hz, rapier pipeline every step", |b| {
-        b.iter(|| {
-            for _ in 0..100 {
-                std::hint::black_box(w.step().unwrap());
-            }
-        });
-    });
+    c.bench_function(
+        "8 vehicles, 1 s at 100 Hz, rapier pipeline every step",
+        |b| {
+            b.iter(|| {
+                for _ in 0..100 {
+                    std::hint::black_box(w.step().unwrap());
+                }
+            });
+        },
+    );
 }
 
 criterion_group!(benches, bench, bench_rapier_every_step);
