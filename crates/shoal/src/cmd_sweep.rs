@@ -399,3 +399,44 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every number of a sweep but the timing is the same on one thread and on two, in the same
+    /// row order; the CSV has one row per frame and mode.
+    #[test]
+    fn results_do_not_depend_on_thread_count() {
+        let points = paper_points(2);
+        let frames = [Frames::PaperStyle];
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| run_sweeps(&points, &frames, &ProgressBar::hidden(), None))
+                .unwrap()
+        };
+        let (one, two) = (run(1), run(2));
+        assert_eq!(one.len(), 12);
+        for (a, b) in one.iter().zip(&two) {
+            assert_eq!((a.point, a.mode), (b.point, b.mode));
+            let (mut oa, mut ob) = (a.outcome.clone(), b.outcome.clone());
+            oa.elapsed_ms = 0.0;
+            ob.elapsed_ms = 0.0;
+            assert_eq!(oa, ob);
+        }
+        // The paper mode works on every paper-style frame at the sweep ends.
+        assert!(
+            one.iter()
+                .filter(|r| r.mode == Mode::Paper)
+                .all(|r| r.outcome.ok)
+        );
+        let text = csv(&one);
+        assert_eq!(text.lines().count(), 13);
+        assert!(text.starts_with("frames,sweep,value,mode,ok,"));
+        let s = summary(&one, &frames);
+        assert_eq!(s.as_array().map(Vec::len), Some(6));
+    }
+}

@@ -61,8 +61,26 @@ fn paper_setup_face_on_10m() {
     assert!(t < 8.0 && r < 22.0, "translation {t} %, rotation {r}°");
 }
 
+/// Evenly spread points of the paper's three sweeps (θ 20–60° at 10 m; R 2–20 m at θ = 30°;
+/// β 0–70°), each within twice the paper's reported bound for that sweep
+/// (θ: 2.5 %, 10° for θ > 20°; R: 4 %, 11°; β: 3 %, 10°).
 #[test]
-fn paper_setup_yawed_30deg() {
-    let (t, r) = run(30.0, 10.0, 30.0);
-    assert!(t < 8.0 && r < 22.0, "translation {t} %, rotation {r}°");
+fn paper_sweeps_within_twice_the_papers_bounds() {
+    let cases = [
+        (20.0, 10.0, 0.0, 2.5, 10.0),
+        (40.0, 10.0, 0.0, 2.5, 10.0),
+        (60.0, 10.0, 0.0, 2.5, 10.0),
+        (30.0, 2.0, 0.0, 4.0, 11.0),
+        (30.0, 11.0, 0.0, 4.0, 11.0),
+        (30.0, 20.0, 0.0, 4.0, 11.0),
+        (30.0, 10.0, 35.0, 3.0, 10.0),
+        (30.0, 10.0, 70.0, 3.0, 10.0),
+    ];
+    for (theta, r, beta, tb, rb) in cases {
+        let (t, rot) = run(theta, r, beta);
+        assert!(
+            t < 2.0 * tb && rot < 2.0 * rb,
+            "θ {theta}° R {r} m β {beta}°: translation {t} % (bound {tb}), rotation {rot}° (bound {rb})"
+        );
+    }
 }
