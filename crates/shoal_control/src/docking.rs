@@ -108,9 +108,12 @@ pub struct DockingParams {
     pub mouth_radius: f64,
     /// Abort when the track is older than this outside the blind zone, s (default 1.0).
     pub abort_stale_s: f64,
-    /// The camera cannot see the lights closer than this (in `d`), m (default 1.5).
+    /// Inside this `d` the camera is expected to lose the lights (too close to see the whole
+    /// pattern) and homing coasts on the prediction, m (REMUS default 2.0, BlueROV2 1.2; set it a
+    /// little beyond where the estimator stops working).
     pub blind_distance: f64,
-    /// Longest coast on the prediction inside the blind zone, s (default 3.0).
+    /// Longest coast on the prediction inside the blind zone, s; make it comfortably more than
+    /// `blind_distance / homing_speed` (REMUS default 4.0 s for 2.5 s; BlueROV2 8.0 s for 4 s).
     pub terminal_coast_s: f64,
     /// Standoff distance on the axis for retries, m (default 12).
     pub standoff_distance: f64,
@@ -159,8 +162,8 @@ impl DockingParams {
             cone_half_angle: 15f64.to_radians(),
             mouth_radius: 0.4,
             abort_stale_s: 1.0,
-            blind_distance: 1.5,
-            terminal_coast_s: 3.0,
+            blind_distance: 2.0,
+            terminal_coast_s: 4.0,
             standoff_distance: 12.0,
             standoff_radius: 3.0,
             backoff_speed: 0.5,
@@ -187,7 +190,8 @@ impl DockingParams {
             standoff_radius: 0.5,
             align_distance: 4.0,
             min_align_distance: 1.0,
-            blind_distance: 0.8,
+            blind_distance: 1.2,
+            terminal_coast_s: 8.0,
             lost: LostTrackParams::hovering(),
             ..Self::remus100(station)
         }
@@ -422,8 +426,9 @@ impl DockingController {
             self.y_int = self.y_int.clamp(-lim, lim);
         }
         if self.autopilot.is_holonomic() {
-            // A carrot on the axis `speed · 2 s` nearer the mouth than the capture point.
-            let d_target = (g.distance - speed * 2.0).max(0.0);
+            // A carrot on the axis `speed · 2 s` nearer the mouth than the capture point (inside
+            // the funnel at the end, so the vehicle keeps moving through the mouth).
+            let d_target = g.distance - speed * 2.0;
             let target = g.mouth + g.axis * d_target;
             return Demand::Station {
                 position_error: target - g.capture_point,
@@ -453,9 +458,19 @@ impl Controller for DockingController {
             self.last_fresh_t = Some(input.t);
         }
         let phase_before = self.phase;
-        let geo = track
-            .filter(|t| t.state != TrackState::Lost)
-            .map(|t| DockingGeometry::from_track(&p, t, nav));
+        // The prediction, even of a track the filter calls lost: homing inside the blind zone
+        // coasts on it (the camera is too close to see the lights).
+        let predicted = track.map(|t| DockingGeometry::from_track(&p, t, nav));
+        let in_blind = self.phase == DockingPhase::Homing
+            && predicted.is_some_and(|g| g.distance < p.blind_distance)
+            && track.is_some_and(|t| t.staleness <= p.terminal_coast_s);
+        let geo = if in_blind {
+            predicted
+        } else {
+            track
+                .filter(|t| t.state != TrackState::Lost)
+                .map(|t| DockingGeometry::from_track(&p, t, nav))
+        };
         if input.events.captured && self.phase != DockingPhase::Captured {
             self.enter(DockingPhase::Captured, &mut notes, "capture reported");
         }
@@ -469,9 +484,6 @@ impl Controller for DockingController {
             DockingPhase::Approach | DockingPhase::Align | DockingPhase::Homing => {
                 let stale = track
                     .is_none_or(|t| t.state == TrackState::Lost || t.staleness > p.abort_stale_s);
-                let in_blind = self.phase == DockingPhase::Homing
-                    && geo.is_some_and(|g| g.distance < p.blind_distance)
-                    && track.is_some_and(|t| t.staleness <= p.terminal_coast_s);
                 if input.events.contact && !input.events.captured {
                     self.abort(geo.as_ref(), nav, &mut notes, "contact without capture");
                 } else if stale && !in_blind {
@@ -681,8 +693,8 @@ mod tests {
     /// outside it. `occluded(t)` hides the lights; `bias` shifts every estimate sideways in the
     /// camera frame (m).
     fn run(
-        start: Vector3<f64>,
-        yaw: f64,
+        start: Vehicle,
+        autopilot: Autopilot,
         params: &DockingParams,
         seconds: f64,
         occluded: &dyn Fn(f64, DockingPhase) -> bool,
@@ -696,10 +708,11 @@ mod tests {
             target_from_pattern: Pose::identity(),
         };
         let mut vision = Vision::new(g, seed);
-        vision.min_range = 1.5;
+        // The test camera sees nothing closer than 1 m.
+        vision.min_range = 1.0;
         let mut filter = RelativePoseFilter::new(FilterParams::station(), g, 0).unwrap();
-        let mut c = DockingController::new(*params, Autopilot::remus100().unwrap()).unwrap();
-        let mut v = Vehicle::T(Torpedo::new(start, yaw, 1.0));
+        let mut c = DockingController::new(*params, autopilot).unwrap();
+        let mut v = start;
         let mut at_mouth = None;
         let mut captured = false;
         let mut contact = false;
@@ -728,7 +741,7 @@ mod tests {
             }
             v.step(&out.command, dt);
             // The test world's capture sensor and rim.
-            let nose = v.pose() * nalgebra::Point3::new(0.665, 0.0, 0.0);
+            let nose = v.pose() * nalgebra::Point3::from(params.capture_point_in_body);
             let lateral = nose.y.hypot(nose.z - 5.0);
             let crossed = nose.x <= 0.0 && nose.x > -0.5;
             if crossed && at_mouth.is_none() {
@@ -748,8 +761,39 @@ mod tests {
         }
     }
 
+    fn torpedo(p: Vector3<f64>, yaw: f64) -> Vehicle {
+        Vehicle::T(Torpedo::new(p, yaw, 1.0))
+    }
+
+    /// A fully actuated vehicle (BlueROV2-Heavy-like model, thrust allocation) docks from 5 m
+    /// out, 0.8 m lateral and 25° heading error with the BlueROV2 defaults: approach → align →
+    /// homing → captured, entering within 0.15 m of the axis.
+    #[test]
+    fn fully_actuated_docks() {
+        use DockingPhase::*;
+        let r = run(
+            Vehicle::H(crate::testsim::Holonomic::new(
+                Vector3::new(5.0, 0.8, 5.3),
+                std::f64::consts::PI - 25f64.to_radians(),
+            )),
+            Autopilot::bluerov2_heavy().unwrap(),
+            &DockingParams::bluerov2_heavy(0),
+            120.0,
+            &|_, _| false,
+            0.0,
+            4,
+        );
+        assert_eq!(
+            r.controller.history(),
+            &[Searching, Approach, Align, Homing, Captured]
+        );
+        let (lat, _) = r.at_mouth.unwrap();
+        eprintln!("fully actuated: lateral at mouth {lat:.3} m");
+        assert!(lat <= 0.15, "lateral {lat}");
+    }
+
     /// The docking start (10 m out, 1 m lateral, 20° heading error) on vision (10 Hz,
-    /// 0.1 s latency, ±30° camera cone, blind closer than 1.5 m): the controller goes
+    /// 0.1 s latency, ±30° camera cone, blind closer than 1 m): the controller goes
     /// searching → approach → align → homing → captured, entering with a lateral error
     /// ≤ 0.15 m and a heading error ≤ 5°, and stops its propeller once captured.
     #[test]
@@ -757,8 +801,8 @@ mod tests {
         use DockingPhase::*;
         let yaw = std::f64::consts::PI + 20f64.to_radians();
         let r = run(
-            Vector3::new(10.0, 1.0, 5.0),
-            yaw,
+            torpedo(Vector3::new(10.0, 1.0, 5.0), yaw),
+            Autopilot::remus100().unwrap(),
             &DockingParams::remus100(0),
             80.0,
             &|_, _| false,
@@ -797,8 +841,8 @@ mod tests {
             window.get().is_some_and(|t0| t >= t0 && t < t0 + 6.0)
         };
         let r = run(
-            Vector3::new(12.0, 0.3, 5.0),
-            yaw,
+            torpedo(Vector3::new(12.0, 0.3, 5.0), yaw),
+            Autopilot::remus100().unwrap(),
             &DockingParams::remus100(0),
             240.0,
             &occluded,
@@ -819,9 +863,8 @@ mod tests {
     }
 
     /// Giving up: when every estimate is 1.2 m off sideways, the vehicle homes on the wrong
-    /// axis, the real station leaves the camera's view close in, the estimate is lost and the
-    /// approach aborts — every time; after `max_retries` = 2 retries the third abort fails the
-    /// docking and the propeller stops.
+    /// axis and strikes the rim (contact without capture) — every time; after `max_retries` = 2
+    /// retries the third abort fails the docking and the propeller stops.
     #[test]
     fn gives_up_after_max_retries() {
         use DockingPhase::*;
@@ -830,8 +873,8 @@ mod tests {
             ..DockingParams::remus100(0)
         };
         let r = run(
-            Vector3::new(10.0, 0.0, 5.0),
-            std::f64::consts::PI,
+            torpedo(Vector3::new(10.0, 0.0, 5.0), std::f64::consts::PI),
+            Autopilot::remus100().unwrap(),
             &params,
             600.0,
             &|_, _| false,
@@ -846,7 +889,7 @@ mod tests {
         let strikes = r
             .notes
             .iter()
-            .filter(|n| n.contains("estimate lost"))
+            .filter(|n| n.contains("contact without capture"))
             .count();
         assert_eq!(strikes, 3, "{:?}", r.notes);
         assert!(!h.contains(&Captured));
@@ -960,7 +1003,8 @@ mod tests {
             Some(station_track(7.0, 0.0, 0.0, TrackState::Tracking)),
         );
         assert_eq!(c.phase(), Homing);
-        // Nose 1.0 m from the mouth (capture point 0.665 m ahead), estimate 2 s old: coast on.
+        // Nose 1.0 m from the mouth (capture point 0.665 m ahead, inside the 2 m blind zone),
+        // estimate 2 s old: coast on.
         step(
             &mut c,
             0.3,
@@ -971,7 +1015,7 @@ mod tests {
         step(
             &mut c,
             0.4,
-            Some(station_track(1.665, 0.0, 3.5, TrackState::Tracking)),
+            Some(station_track(1.665, 0.0, 4.5, TrackState::Tracking)),
         );
         assert_eq!(c.phase(), BackOff);
         // A contact without capture (a rim strike) aborts.
