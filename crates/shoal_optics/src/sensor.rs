@@ -5,9 +5,12 @@
 //! noise, and 8-bit quantisation (EMVA 1288's linear camera model).
 //!
 //! Noise is seeded per (seed, row) with `Xoshiro256PlusPlus`, so the image depends on the seed
-//! only, never on the thread count. Standard normal deviates come from a 4096-entry table of the
-//! normal quantile function interpolated linearly with 20 further random bits (exact in
-//! distribution to ~1e-4 σ, tails to 4.5 σ); 8-bit quantisation makes that difference invisible.
+//! only, never on the thread count (each 64-column block of each row has its own generator, so a
+//! region of interest reproduces the full frame's noise). Standard normal deviates come from a
+//! table of the normal quantile function at 65536 equally likely levels, indexed by 16 random
+//! bits (4 deviates per `u64`): the distribution is exact to one part in 65536 and tails reach
+//! 4.3 σ; 8-bit quantisation makes the difference invisible, and it keeps whole-frame noise to a
+//! few nanoseconds per pixel.
 
 use std::sync::OnceLock;
 
@@ -147,8 +150,8 @@ impl SensorParams {
 /// reproduces the full image's noise exactly.
 pub const NOISE_BLOCK: u32 = 64;
 
-/// Cells of the tabulated normal quantile function.
-const Z_CELLS: usize = 4096;
+/// Levels of the tabulated standard normal distribution (16 random bits per deviate).
+const Z_LEVELS: usize = 1 << 16;
 
 /// Acklam's rational approximation of the standard normal quantile (relative error < 1.2e-9).
 #[must_use]
@@ -203,59 +206,37 @@ pub fn normal_quantile(p: f64) -> f64 {
     }
 }
 
-/// Quantile table `Q[i] = Φ⁻¹(i / 4096)`, the two infinite ends replaced by ±4.5.
+/// Quantile table `Z[i] = Φ⁻¹((i + ½) / 65536)`: a 16-bit uniform index picks one of 65536
+/// equally likely levels of the standard normal distribution (|Z| ≤ 4.3).
 fn z_table() -> &'static [f32] {
     static TABLE: OnceLock<Vec<f32>> = OnceLock::new();
     TABLE.get_or_init(|| {
-        (0..=Z_CELLS)
-            .map(|i| {
-                if i == 0 {
-                    -4.5
-                } else if i == Z_CELLS {
-                    4.5
-                } else {
-                    normal_quantile(i as f64 / Z_CELLS as f64) as f32
-                }
-            })
+        (0..Z_LEVELS)
+            .map(|i| normal_quantile((i as f64 + 0.5) / Z_LEVELS as f64) as f32)
             .collect()
     })
 }
 
-/// Standard normal deviates from a seeded generator: 21 random bits each (12 choose one of 4096
-/// equal-probability cells of the normal distribution, 9 place the value inside it), 3 per u64.
-struct NormalSampler<'a> {
-    rng: Xoshiro256PlusPlus,
-    bits: u64,
-    left: u32,
-    table: &'a [f32],
+/// Fill `out` with the standard normal deviates of one noise block of one row: the generator is
+/// seeded from (seed, row, block), 4 deviates per `u64`.
+fn block_deviates(seed: u64, row: u32, block: u32, table: &[f32], out: &mut [f32]) {
+    let key = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ ((u64::from(row) << 24) | u64::from(block)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(key);
+    for chunk in out.chunks_mut(4) {
+        let mut bits = rng.next_u64();
+        for z in chunk {
+            *z = table[(bits & 0xFFFF) as usize];
+            bits >>= 16;
+        }
+    }
 }
 
-impl<'a> NormalSampler<'a> {
-    fn new(seed: u64, row: u32, block: u32, table: &'a [f32]) -> Self {
-        let key = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            ^ ((u64::from(row) << 24) | u64::from(block)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        Self {
-            rng: Xoshiro256PlusPlus::seed_from_u64(key),
-            bits: 0,
-            left: 0,
-            table,
-        }
-    }
-
-    #[inline]
-    fn next(&mut self) -> f32 {
-        if self.left == 0 {
-            self.bits = self.rng.next_u64();
-            self.left = 3;
-        }
-        let r = (self.bits & 0x1F_FFFF) as u32;
-        self.bits >>= 21;
-        self.left -= 1;
-        let i = (r >> 9) as usize;
-        let frac = ((r & 511) as f32 + 0.5) * (1.0 / 512.0);
-        let (q0, q1) = (self.table[i], self.table[i + 1]);
-        q0 + frac * (q1 - q0)
-    }
+/// Round to the nearest integer in [0, 255]: adding 2²³ puts the rounded value in the low
+/// mantissa bits of an f32 (branch-free, so the row loops vectorise).
+#[inline]
+fn quantise(dn: f32) -> u8 {
+    (dn.clamp(0.0, 255.0) + 8_388_608.0).to_bits() as u8
 }
 
 /// The electronic gain, DN per unit channel radiance, for this exposure setting.
@@ -317,53 +298,62 @@ pub(crate) fn expose(
     let table = z_table();
     let vig = p.vignetting;
     let width = roi.width as usize;
+    let block = NOISE_BLOCK as usize;
     img.par_chunks_mut(3 * width)
         .zip(rows.par_iter())
         .enumerate()
         .for_each(|(i, (out, row))| {
             let y = roi.y0 + i as u32;
             let yn2 = ((f64::from(y) - k.cy) / k.fy).powi(2) as f32;
-            let vrow: Vec<f32> = xn2
-                .iter()
-                .map(|&x2| vig.factor(f64::from(x2 + yn2)) as f32)
-                .collect();
+            // Expected DN per channel, interleaved: background times vignetting, then the spans.
             let bg = row.background.map(|c| c as f32 * g);
-            let mut span = 0;
-            let mut j = 0;
-            let mut sampler: Option<NormalSampler> = None;
-            for (col, px) in out.chunks_exact_mut(3).enumerate() {
-                let x = roi.x0 + col as u32;
-                let value = if span < row.spans.len() && x >= row.spans[span].0 {
-                    let v = row.values[j].map(|c| c as f32 * g);
-                    j += 1;
-                    if x == row.spans[span].1 {
-                        span += 1;
+            let mut mu = Vec::with_capacity(3 * width);
+            for &x2 in &xn2 {
+                let v = match vig {
+                    Vignetting::None => 1.0,
+                    Vignetting::Cos4 => {
+                        let c2 = 1.0 / (1.0 + x2 + yn2);
+                        c2 * c2
                     }
-                    v
-                } else {
-                    bg
+                    Vignetting::Polynomial(_) => vig.factor(f64::from(x2 + yn2)) as f32,
                 };
-                let vf = vrow[col];
-                if p.noise {
-                    if sampler.is_none() || x.is_multiple_of(NOISE_BLOCK) {
-                        let mut s = NormalSampler::new(seed, y, x / NOISE_BLOCK, table);
-                        for _ in 0..3 * (x % NOISE_BLOCK) {
-                            s.next();
-                        }
-                        sampler = Some(s);
-                    }
-                    if let Some(s) = sampler.as_mut() {
-                        for c in 0..3 {
-                            let mu = (value[c] * vf).max(0.0);
-                            let sigma = (mu * shot + read2).sqrt();
-                            let dn = mu + sigma * s.next();
-                            px[c] = dn.round().clamp(0.0, 255.0) as u8;
-                        }
-                    }
-                } else {
+                mu.extend_from_slice(&[bg[0] * v, bg[1] * v, bg[2] * v]);
+            }
+            let mut j = 0;
+            for &(a, b) in &row.spans {
+                for x in a..=b {
+                    let col = (x - roi.x0) as usize;
+                    let v = vig.factor(f64::from(xn2[col] + yn2)) as f32;
                     for c in 0..3 {
-                        px[c] = (value[c] * vf).round().clamp(0.0, 255.0) as u8;
+                        mu[3 * col + c] = row.values[j][c] as f32 * g * v;
                     }
+                    j += 1;
+                }
+            }
+            if p.noise {
+                // Deviates for the row, block by block (absolute columns), so a region of
+                // interest sees the same noise as the full frame.
+                let mut z = Vec::with_capacity(3 * width);
+                let mut buf = vec![0.0_f32; 3 * block];
+                let x_end = (roi.x0 + roi.width) as usize;
+                let mut x = roi.x0 as usize;
+                while x < x_end {
+                    let b = x / block;
+                    let stop = ((b + 1) * block).min(x_end);
+                    block_deviates(seed, y, b as u32, table, &mut buf);
+                    let from = 3 * (x - b * block);
+                    let to = 3 * (stop - b * block);
+                    z.extend_from_slice(&buf[from..to]);
+                    x = stop;
+                }
+                for ((o, &m), &zv) in out.iter_mut().zip(&mu).zip(&z) {
+                    let m = m.max(0.0);
+                    let sigma = (m * shot + read2).sqrt();
+                    *o = quantise(m + sigma * zv);
+                }
+            } else {
+                for (o, &m) in out.iter_mut().zip(&mu) {
+                    *o = quantise(m);
                 }
             }
         });
@@ -385,11 +375,14 @@ mod tests {
     #[test]
     fn tabulated_normal_has_unit_moments() {
         let table = z_table();
-        let mut s = NormalSampler::new(3, 0, 0, table);
         let n = 400_000;
+        let mut zs = vec![0.0_f32; n];
+        for (b, chunk) in zs.chunks_mut(192).enumerate() {
+            block_deviates(3, 0, b as u32, table, chunk);
+        }
         let (mut m1, mut m2, mut tail) = (0.0_f64, 0.0_f64, 0usize);
-        for _ in 0..n {
-            let z = f64::from(s.next());
+        for &z in &zs {
+            let z = f64::from(z);
             m1 += z;
             m2 += z * z;
             if z > 1.96 {
@@ -402,6 +395,16 @@ mod tests {
         assert!((var - 1.0).abs() < 0.01, "{var}");
         let p = tail as f64 / n as f64;
         assert!((p - 0.025).abs() < 0.002, "{p}");
+    }
+
+    #[test]
+    fn quantise_rounds_and_clamps() {
+        assert_eq!(quantise(-3.0), 0);
+        assert_eq!(quantise(0.4), 0);
+        assert_eq!(quantise(0.6), 1);
+        assert_eq!(quantise(254.7), 255);
+        assert_eq!(quantise(1e9), 255);
+        assert_eq!(quantise(f32::NAN.max(0.0)), 0);
     }
 
     #[test]

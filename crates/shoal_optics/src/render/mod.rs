@@ -98,7 +98,7 @@ impl Default for RenderOptions {
         Self {
             min_relative_power: 1e-4,
             max_beam_length_m: 1000.0,
-            band_sigmas: 6.0,
+            band_sigmas: 5.0,
             near_m: 1e-3,
         }
     }
@@ -170,6 +170,8 @@ struct Context<'a> {
     hull_rects: Vec<(i32, i32, i32, i32)>,
     inv_f: f64,
     blur2: f64,
+    /// Normalised x of each ROI column (used when the camera has no distortion).
+    col_xn: Vec<f64>,
     veil_rgb: [f64; 3],
     veil_c: f64,
 }
@@ -247,6 +249,9 @@ impl<'a> Context<'a> {
             hull_rects: Vec::new(),
             inv_f,
             blur2,
+            col_xn: (roi.x0..roi.x0 + roi.width)
+                .map(|x| (f64::from(x) - k.cx) / k.fx)
+                .collect(),
             veil_rgb,
             veil_c,
         };
@@ -500,6 +505,12 @@ impl<'a> Context<'a> {
 
     /// The unit line-of-sight through a pixel centre, camera frame.
     fn ray(&self, x: u32, y: u32) -> Option<Vector3<f64>> {
+        if self.camera.distortion.is_none() {
+            let k = self.camera.intrinsics;
+            let xn = self.col_xn[(x - self.roi.x0) as usize];
+            let yn = (f64::from(y) - k.cy) / k.fy;
+            return Some(Vector3::new(xn, yn, 1.0).normalize());
+        }
         let n = self
             .camera
             .pixel_to_normalized(Point2::new(f64::from(x), f64::from(y)))?;

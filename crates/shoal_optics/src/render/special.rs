@@ -92,8 +92,10 @@ pub fn gauss_exp_integral(a: f64, k: f64, lo: f64, hi: f64, e0: f64) -> f64 {
     } else {
         // Peak inside: its value e^(e0 + k²/4A) is the largest integrand value, ≤ ~1.
         let peak = (e0 + k * k / (4.0 * a)).exp();
-        let fb = if xb.is_infinite() { 1.0 } else { erf(xb) };
-        pref * peak * (fb - erf(xa))
+        // erf(±6) = ±1 to 2e-17: a thin beam crossed well inside the limits needs no erf.
+        let fb = if xb > 6.0 { 1.0 } else { erf(xb) };
+        let fa = if xa < -6.0 { -1.0 } else { erf(xa) };
+        pref * peak * (fb - fa)
     }
 }
 
