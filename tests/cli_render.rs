@@ -96,10 +96,7 @@ fn bad_frames_fail_cleanly() {
         &bad,
         &["zero_dir.toml:", "`pattern.lasers[0].direction`", "zero"],
     );
-    let bad = write_frame(
-        "no_pose.toml",
-        &good.split("[pose]").next().unwrap().to_string(),
-    );
+    let bad = write_frame("no_pose.toml", good.split("[pose]").next().unwrap());
     fails_with(&bad, &["no_pose.toml", "`pose`", "missing"]);
     let missing = tmp("does_not_exist.toml");
     fails_with(&missing, &["does_not_exist.toml", "cannot read"]);
