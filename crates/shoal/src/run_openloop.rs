@@ -54,7 +54,12 @@ fn extra_columns(world: &World) -> Vec<String> {
             push(format!("{t}_rpm"));
         }
         for (f, _) in &v.vehicle.fin_names {
-            if v.vehicle.params.fins[v.vehicle.fins_matching(f)[0]].max_deflection > 0.0 {
+            let movable = v
+                .vehicle
+                .fins_matching(f)
+                .first()
+                .is_some_and(|&i| v.vehicle.params.fins[i].max_deflection > 0.0);
+            if movable {
                 push(format!("{f}_deg_cmd"));
                 push(format!("{f}_deg"));
             }

@@ -183,10 +183,18 @@ pub struct CommandSchedule {
 }
 
 impl CommandSchedule {
-    /// The command in force at time `t`.
+    /// The command in force at time `t` (an empty command if the schedule is empty, which the
+    /// dynamics then refuses as not matching the vehicle).
     #[must_use]
     pub fn at(&self, t: f64) -> &ActuatorCommand {
-        let mut current = &self.entries[0].1;
+        static EMPTY: ActuatorCommand = ActuatorCommand {
+            thruster_rates: Vec::new(),
+            fin_angles: Vec::new(),
+        };
+        let Some(first) = self.entries.first() else {
+            return &EMPTY;
+        };
+        let mut current = &first.1;
         for (start, cmd) in &self.entries {
             if *start <= t + 1e-12 {
                 current = cmd;
