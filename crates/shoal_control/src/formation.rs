@@ -551,6 +551,8 @@ mod tests {
         /// follower from the watched vehicle's heading, mode).
         links: Vec<(f64, f64, Mode)>,
         leader_turning: bool,
+        /// True depth of vehicle 1 minus vehicle 0, m.
+        depth_difference: f64,
     }
 
     /// Run a world: vehicle 0 is a torpedo leader on `waypoints` at 1.5 m/s (or `leader_speed`),
@@ -622,6 +624,7 @@ mod tests {
                 t,
                 links,
                 leader_turning: turning,
+                depth_difference: vehicles[1].pos().z - vehicles[0].pos().z,
             });
         }
         out
@@ -658,8 +661,8 @@ mod tests {
     /// ±30° camera cone) holds 5 m behind a torpedo leader on the kinematic model: starting 7 m
     /// behind and 1 m to the side, after 40 s of settling the range error RMS is ≤ 0.25 m and the
     /// bearing RMS ≤ 3° on the straight leg, the range error stays ≤ 0.75 m through the 90° turn,
-    /// the separation never falls below one vehicle length (1.33 m), and the follower spends the
-    /// straight leg in formation mode.
+    /// the separation never falls below one vehicle length (1.33 m), the follower spends the
+    /// straight leg in formation mode, and its 0.4 m initial depth difference is gone (< 0.1 m).
     #[test]
     fn torpedo_follower_holds_offset_behind_leader() {
         let vehicles = vec![
@@ -697,6 +700,8 @@ mod tests {
         assert!(turn_max <= 0.75, "turn max range error {turn_max}");
         assert!(min_sep >= 1.33, "min separation {min_sep}");
         assert!(straight.clone().all(|r| r.links[0].2 == Mode::Formation));
+        // The follower started 0.4 m deeper; the depth offset of 0 is held.
+        assert!(rec.last().unwrap().depth_difference.abs() < 0.1);
         let _ = rec.iter().any(|r| r.leader_turning);
     }
 
@@ -853,5 +858,105 @@ mod tests {
         eprintln!("slot error RMS {e:.3} m");
         assert!(e <= 0.2, "slot error RMS {e}");
         assert!(late.iter().all(|r| r.links[0].2 == Mode::Formation));
+    }
+
+    fn synthetic(target: usize, pos: Vector3<f64>, sigma: f64, state: TrackState) -> TrackOutput {
+        TrackOutput {
+            target,
+            t: 0.0,
+            state,
+            position: pos,
+            position_body: pos,
+            velocity: Vector3::new(0.5, 0.0, 0.0),
+            relative_velocity: Vector3::zeros(),
+            nav_from_target: nalgebra::UnitQuaternion::identity(),
+            angular_velocity: Vector3::zeros(),
+            covariance: crate::filter::Covariance12::identity() * (sigma * sigma / 3.0),
+            position_sigma: sigma,
+            staleness: 0.1,
+            consecutive_rejections: 0,
+        }
+    }
+
+    /// A tail follower watching two vehicles combines their slots weighted by `w/σ²`: with
+    /// slot errors (+1, 0, 0) m from a track of σ 0.1 m and (0, 0, 0) from one of σ 1 m the
+    /// demanded error is 100/101 m; a lost track is left out; a depth offset enters as a depth
+    /// difference; the leader's body-frame offset uses its estimated attitude.
+    #[test]
+    fn multi_link_weighting_and_offsets() {
+        let mut params = FormationParams::bluerov_at(1, -5.0, 0.0, 0.0);
+        params.reference = HeadingReference::Fixed(0.0);
+        params.links.push(FormationLink {
+            target: 2,
+            offset: FormationOffset::Level {
+                along: -5.0,
+                across: 0.0,
+                down: 0.0,
+            },
+            weight: 1.0,
+        });
+        let mut f = FormationFollower::new(params, Autopilot::bluerov2_heavy().unwrap()).unwrap();
+        let nav = crate::Navigation::default();
+        let demand_of = |f: &mut FormationFollower, tracks: &[TrackOutput]| {
+            let out = f.step(&ControlInput {
+                t: 0.0,
+                dt: 0.05,
+                nav: &nav,
+                tracks,
+                events: ControlEvents::default(),
+            });
+            match out.status.demand {
+                Demand::Station { position_error, .. } => position_error,
+                d => panic!("{d:?}"),
+            }
+        };
+        // Slots: target 1 at 6 m ahead → slot 1 m ahead; target 2 at 5 m → slot here.
+        let a = synthetic(1, Vector3::new(6.0, 0.0, 0.0), 0.1, TrackState::Tracking);
+        let b = synthetic(2, Vector3::new(5.0, 0.0, 0.0), 1.0, TrackState::Tracking);
+        let e = demand_of(&mut f, &[a.clone(), b.clone()]);
+        approx::assert_relative_eq!(e.x, 100.0 / 101.0, epsilon = 1e-9);
+        let lost = synthetic(2, Vector3::new(5.0, 0.0, 0.0), 1.0, TrackState::Lost);
+        let e = demand_of(&mut f, &[a.clone(), lost]);
+        approx::assert_relative_eq!(e.x, 1.0, epsilon = 1e-9);
+
+        // Depth offset: follower 2 m deeper than a leader at the same depth → error +2 m down.
+        let mut p = FormationParams::remus_behind(1, 5.0);
+        p.links[0].offset = FormationOffset::RangeBearing {
+            range: 5.0,
+            bearing: std::f64::consts::PI,
+            depth_offset: 2.0,
+        };
+        let mut f = FormationFollower::new(p, Autopilot::remus100().unwrap()).unwrap();
+        let out = f.step(&ControlInput {
+            t: 0.0,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &[a.clone()],
+            events: ControlEvents::default(),
+        });
+        match out.status.demand {
+            Demand::Course { depth, .. } => approx::assert_relative_eq!(depth, 2.0, epsilon = 1e-9),
+            d => panic!("{d:?}"),
+        }
+
+        // Leader-body offset: a leader yawed 90° (facing east) with offset 5 m behind in its
+        // body frame puts the slot 5 m west of it.
+        let mut p = FormationParams::bluerov_at(1, -5.0, 0.0, 0.0);
+        p.links[0].offset = FormationOffset::LeaderBody(Vector3::new(-5.0, 0.0, 0.0));
+        let mut f = FormationFollower::new(p, Autopilot::bluerov2_heavy().unwrap()).unwrap();
+        let mut t = synthetic(1, Vector3::new(0.0, 5.0, 0.0), 0.1, TrackState::Tracking);
+        t.nav_from_target =
+            nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        let e = demand_of(&mut f, &[t]);
+        approx::assert_relative_eq!(e, Vector3::new(0.0, 0.0, 0.0), epsilon = 1e-9);
+
+        // A line-of-sight reference with a wing slot is refused.
+        let mut p = FormationParams::remus_behind(1, 5.0);
+        p.links[0].offset = FormationOffset::RangeBearing {
+            range: 5.0,
+            bearing: 2.0,
+            depth_offset: 0.0,
+        };
+        assert!(FormationFollower::new(p, Autopilot::remus100().unwrap()).is_err());
     }
 }
