@@ -88,7 +88,11 @@ pub struct SensorParams {
     /// Whether to add shot and read noise at all (noiseless images are quantised only).
     pub noise: bool,
     pub vignetting: Vignetting,
-    /// Standard deviation of the Gaussian defocus PSF, pixels (0: sharp).
+    /// Standard deviation of the Gaussian defocus PSF, pixels (0: sharp). The renderer folds it
+    /// into each beam's across-line profile (exact for straight beams); hull outlines are not
+    /// blurred. Below ~0.5 px a line narrower than a pixel is point-sampled and its summed
+    /// brightness aliases with its sub-pixel position (±10 % at 0.4 px); the default 0.6 px keeps
+    /// that below 0.2 %.
     pub defocus_sigma_px: f64,
 }
 

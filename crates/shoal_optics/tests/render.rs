@@ -163,7 +163,7 @@ fn brightness_falls_with_range_as_the_model_says() {
     let (c, b, g) = (0.15, 0.04, 0.92);
     let water = dark_water(c, b, g);
     let rgb_b = SensorParams::default().response.rgb(450.0)[2];
-    for r in [2.0, 5.0, 10.0, 20.0] {
+    for r in [2.0, 5.0, 10.0, 20.0, 40.0] {
         // Beam along +x at depth r starting 1 m left of the axis: s = 1 at the centre column.
         let p = single_beam(Point3::new(-1.0, 0.0, r), Vector3::x(), collimated());
         // A realistic 0.6 px defocus keeps the line ≥ 0.6 px wide, so the column sum is the
