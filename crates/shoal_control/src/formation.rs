@@ -931,7 +931,7 @@ mod tests {
             t: 0.0,
             dt: 0.05,
             nav: &nav,
-            tracks: &[a.clone()],
+            tracks: std::slice::from_ref(&a),
             events: ControlEvents::default(),
         });
         match out.status.demand {
