@@ -219,6 +219,12 @@ struct Vehicle {
     actuators: ActuatorState,
     command: ActuatorCommand,
     external: Vector6<f64>,
+    /// The body's state, the source of truth between rapier steps (world frame).
+    pose: Isometry3<f64>,
+    linvel: Vector3<f64>,
+    angvel: Vector3<f64>,
+    /// The fast path moved the body since rapier last saw it.
+    rapier_stale: bool,
 }
 
 struct Station {
@@ -407,6 +413,10 @@ impl Dynamics {
             actuators,
             command,
             external: Vector6::zeros(),
+            pose: spec.world_from_body,
+            linvel: v_world,
+            angvel: w_world,
+            rapier_stale: false,
         });
         for s in &mut self.stations {
             s.status.push(DockingStatus::default());
@@ -561,11 +571,15 @@ impl Dynamics {
         let substeps = self.config.substeps;
         for sub in 0..substeps {
             let free = self.config.free_flight_fast_path && !self.contact_possible(h);
+            if !free {
+                self.sync_to_rapier();
+            }
             for i in 0..self.vehicles.len() {
                 self.apply_hydrodynamics(i, h, free)?;
             }
             if !free {
                 self.world.step_with_events(&(), &self.collector);
+                self.sync_from_rapier();
             }
             let t = (self.steps as f64 + f64::from(sub + 1) / f64::from(substeps))
                 / self.config.physics_rate_hz;
@@ -580,6 +594,29 @@ impl Dynamics {
         Ok(report)
     }
 
+    /// Hand rapier the states the fast path advanced.
+    fn sync_to_rapier(&mut self) {
+        for v in &mut self.vehicles {
+            if v.rapier_stale {
+                let rb = &mut self.world.bodies[v.body];
+                rb.set_position(convert::pose_to_glam(&v.pose), false);
+                rb.set_linvel(convert::to_glam(&v.linvel), false);
+                rb.set_angvel(convert::to_glam(&v.angvel), false);
+                v.rapier_stale = false;
+            }
+        }
+    }
+
+    /// Read the states rapier integrated.
+    fn sync_from_rapier(&mut self) {
+        for v in &mut self.vehicles {
+            let rb = &self.world.bodies[v.body];
+            v.pose = convert::pose_to_na(rb.position());
+            v.linvel = convert::to_na(rb.linvel());
+            v.angvel = convert::to_na(rb.angvel());
+        }
+    }
+
     /// Could any vehicle touch another collider during a step of `h` seconds? Bounding spheres
     /// of the hulls and stations, grown by 0.25 m plus twice the distance each vehicle can travel.
     fn contact_possible(&self, h: f64) -> bool {
@@ -587,13 +624,11 @@ impl Dynamics {
             .vehicles
             .iter()
             .map(|v| {
-                let rb = &self.world.bodies[v.body];
-                let pose = convert::pose_to_na(rb.position());
-                let centre = pose * Point3::new(v.hull.center_x, 0.0, 0.0);
+                let centre = v.pose * Point3::new(v.hull.center_x, 0.0, 0.0);
                 let reach = 0.5 * v.hull.length
                     + 0.25
-                    + 2.0 * convert::to_na(rb.linvel()).norm() * h
-                    + convert::to_na(rb.angvel()).norm() * h * v.hull.length;
+                    + 2.0 * v.linvel.norm() * h
+                    + v.angvel.norm() * h * v.hull.length;
                 (centre.coords, reach)
             })
             .collect();
@@ -646,15 +681,9 @@ impl Dynamics {
     }
 
     fn kinematics(&self, v: &Vehicle) -> (Isometry3<f64>, Vector6<f64>) {
-        let rb = &self.world.bodies[v.body];
-        let pose = convert::pose_to_na(rb.position());
-        let lin = pose
-            .rotation
-            .inverse_transform_vector(&convert::to_na(rb.linvel()));
-        let ang = pose
-            .rotation
-            .inverse_transform_vector(&convert::to_na(rb.angvel()));
-        (pose, shoal_hydro::join(&lin, &ang))
+        let lin = v.pose.rotation.inverse_transform_vector(&v.linvel);
+        let ang = v.pose.rotation.inverse_transform_vector(&v.angvel);
+        (v.pose, shoal_hydro::join(&lin, &ang))
     }
 
     fn apply_hydrodynamics(&mut self, i: usize, h: f64, free: bool) -> Result<(), DynamicsError> {
@@ -682,15 +711,14 @@ impl Dynamics {
             });
         }
         let lin_acc = shoal_hydro::linear(&acc) + omega.cross(&shoal_hydro::linear(&nu));
-        let rb = &mut self.world.bodies[v.body];
         if free {
             // rapier's scheme: per solver substep, v += a h_s, then x += v h_s, R ← exp(ω h_s) R.
             let n = self.config.solver_iterations;
             let hs = h / n as f64;
             let a_lin = attitude * lin_acc;
             let a_ang = attitude * shoal_hydro::angular(&acc);
-            let mut lin = convert::to_na(rb.linvel());
-            let mut ang = convert::to_na(rb.angvel());
+            let mut lin = v.linvel;
+            let mut ang = v.angvel;
             let mut pos = pose.translation.vector;
             let mut rot = pose.rotation;
             for _ in 0..n {
@@ -699,17 +727,14 @@ impl Dynamics {
                 pos += lin * hs;
                 rot = UnitQuaternion::from_scaled_axis(ang * hs) * rot;
             }
-            let rot = UnitQuaternion::new_normalize(rot.into_inner());
-            rb.reset_forces(false);
-            rb.reset_torques(false);
-            rb.set_position(
-                convert::pose_to_glam(&Isometry3::from_parts(pos.into(), rot)),
-                false,
-            );
-            rb.set_linvel(convert::to_glam(&lin), false);
-            rb.set_angvel(convert::to_glam(&ang), false);
+            v.pose =
+                Isometry3::from_parts(pos.into(), UnitQuaternion::new_normalize(rot.into_inner()));
+            v.linvel = lin;
+            v.angvel = ang;
+            v.rapier_stale = true;
             return Ok(());
         }
+        let rb = &mut self.world.bodies[v.body];
         let force_world = attitude * (lin_acc * v.rapier_mass);
         let torque_world = attitude * shoal_hydro::angular(&acc).component_mul(&v.rapier_inertia);
         rb.reset_forces(false);
@@ -722,9 +747,7 @@ impl Dynamics {
     fn check_divergence(&self, t: f64) -> Result<(), DynamicsError> {
         for v in &self.vehicles {
             let rb = &self.world.bodies[v.body];
-            let lin = convert::to_na(rb.linvel());
-            let ang = convert::to_na(rb.angvel());
-            let pos = convert::to_na(rb.translation());
+            let (lin, ang, pos) = (v.linvel, v.angvel, v.pose.translation.vector);
             let what = if !rb.is_enabled() {
                 Some("rapier quarantined the body (non-finite state)".to_string())
             } else if !(lin
@@ -799,13 +822,11 @@ impl Dynamics {
     fn update_docking(&mut self, t: f64, report: &mut StepReport) {
         for (si, station) in self.stations.iter_mut().enumerate() {
             for (vi, v) in self.vehicles.iter().enumerate() {
-                let rb = &self.world.bodies[v.body];
-                let pose = convert::pose_to_na(rb.position());
-                let nose_body = v.hull.nose();
-                let nose_world = pose * nose_body;
-                let w = convert::to_na(rb.angvel());
-                let nose_vel = convert::to_na(rb.linvel())
-                    + w.cross(&(nose_world - pose.translation.vector).coords);
+                let pose = v.pose;
+                let nose_world = pose * v.hull.nose();
+                let nose_vel = v.linvel
+                    + v.angvel
+                        .cross(&(nose_world - pose.translation.vector).coords);
                 let nose_station = station
                     .params
                     .world_from_station
