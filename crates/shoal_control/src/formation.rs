@@ -338,7 +338,15 @@ impl FormationFollower {
         errs.across = Some(-s.error.x * si + s.error.y * c);
         errs.range = Some(tr.range());
         if let FormationOffset::RangeBearing { range, bearing, .. } = link.offset {
-            // The follower as seen from the leader, in the reference frame.
+            // The follower as seen from the leader, from the leader's course (its heading when
+            // slow) — also for the line-of-sight reference, whose own frame would make the
+            // bearing error zero by construction.
+            let (c, si) = if self.params.reference == HeadingReference::LineOfSight {
+                let psi = tr.target_course(0.2).unwrap_or(tr.target_yaw());
+                (psi.cos(), psi.sin())
+            } else {
+                (c, si)
+            };
             let rel = -tr.position;
             let along = rel.x * c + rel.y * si;
             let across = -rel.x * si + rel.y * c;

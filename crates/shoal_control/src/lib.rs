@@ -18,6 +18,47 @@
 //!    [`FormationFollower`], [`DockingController`] or a custom one) with a [`ControlInput`]
 //!    and applies the returned [`ActuatorCommand`]; the [`ControlStatus`] goes to the recorder.
 //!
+//! ```
+//! use shoal_control::*;
+//! use nalgebra::Vector3;
+//!
+//! // Follower 1 watches vehicle 0 with a nose camera; the leader's lights sit 0.6 m aft.
+//! let geometry = FilterGeometry::forward_camera(0.6, -0.6);
+//! let mut filter = RelativePoseFilter::new(FilterParams::vehicle(), geometry, 0)?;
+//! let mut follower = FormationFollower::new(
+//!     FormationParams::remus_behind(0, 5.0),
+//!     Autopilot::remus100()?,
+//! )?;
+//! let dt = 0.05;
+//! for k in 0..3 {
+//!     let t = k as f64 * dt;
+//!     // The follower's own sensors (depth, AHRS, DVL, gyros), never the leader's truth.
+//!     let nav = Navigation::from_euler(
+//!         Vector3::new(1.5 * t, 0.0, 5.0), 0.0, 0.0, 0.0,
+//!         Vector3::new(1.5, 0.0, 0.0), Vector3::zeros(),
+//!     );
+//!     let events = filter.propagate(t, &nav)?;
+//!     // Estimates that became available this step, stamped with their capture time:
+//!     let estimate = PoseMeasurement {
+//!         stamp: t,
+//!         camera_from_pattern: shoal_math::Pose::translation(0.0, 0.0, 4.0),
+//!         covariance: None, // or shoal_vision's Estimate::covariance
+//!     };
+//!     let (_outcome, more_events) = filter.update(&estimate)?;
+//!     let tracks: Vec<TrackOutput> = filter.output().into_iter().collect();
+//!     let out = follower.step(&ControlInput {
+//!         t,
+//!         dt,
+//!         nav: &nav,
+//!         tracks: &tracks,
+//!         events: ControlEvents::default(),
+//!     });
+//!     // Apply out.command to the vehicle model; log out.status.mode.as_str(), errors, events.
+//!     let _ = (events, more_events, out);
+//! }
+//! # Ok::<(), ControlError>(())
+//! ```
+//!
 //! Modules:
 //! - [`nav`]: the vehicle's own navigation solution.
 //! - [`pid`]: PID with derivative on measurement, output limits and anti-windup.
