@@ -27,7 +27,7 @@ fn bench(c: &mut Criterion) {
     });
     let gray = grey::to_grey(&img, grey::grey_weights(&target));
     g.bench_function("grey", |b| {
-        b.iter(|| grey::to_grey(&img, grey::grey_weights(&target)))
+        b.iter(|| grey::to_grey(&img, grey::grey_weights(&target)));
     });
     g.bench_function("sobel", |b| b.iter(|| edges::sobel_magnitude(&gray)));
     let sob = edges::sobel_magnitude(&gray);

@@ -5,6 +5,7 @@
 //! finds four lines, registers the crossings to the right wing-lights and recovers the pose to
 //! the accuracy the paper reports for its own simulation (translation < 4 %, rotation < 11°),
 //! within 2× (< 8 %, < 22°), and it is deterministic.
+#![allow(clippy::unwrap_used)]
 
 use nalgebra::{Translation3, UnitQuaternion, Vector3};
 use shoal_math::pattern::PatternGeometry;
@@ -47,7 +48,9 @@ fn run(theta_deg: f64, r: f64, beta_deg: f64) -> (f64, f64) {
         est.wing_lights_px
     );
     // Registered wing-lights near their true images.
-    let wl = target.pattern.wing_lights(Default::default());
+    let wl = target
+        .pattern
+        .wing_lights(shoal_math::pattern::CrossingTolerance::default());
     for (w, px) in wl.iter().zip(&est.wing_lights_px) {
         let true_px = target.camera.project(&(truth * w.point)).unwrap();
         assert!((true_px - px).norm() < 5.0, "{true_px:?} vs {px:?}");

@@ -6,6 +6,7 @@
 //! Face-on, four coplanar points barely fix the tilt: crossings displaced by 0.5 px RMS (about what
 //! the Hough stage's integer, 0.5°-quantised lines leave, see the sweep's `wing_light_rms_px`) give
 //! rotation errors of degrees, while at 30° yaw the same noise costs far less rotation.
+#![allow(clippy::unwrap_used)]
 
 use nalgebra::{Point2, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};

@@ -45,6 +45,15 @@ pub struct PaperParams {
     pub rule: SymmetryRule,
     /// Refuse a pose whose fourth point reprojects farther than this, px (the paper keeps any).
     pub max_selection_error_px: f64,
+    /// Give up when the thinned edge image has more pixels than this: PPHT's cost grows with
+    /// them (each votes in 360 bins, 64 times), and a frame that busy (noise, texture) holds no
+    /// slim beams the paper's pipeline could find. Not in the paper; a guard against minutes
+    /// spent on a noise frame.
+    pub max_skeleton_pixels: usize,
+    /// Give up when more than this fraction of the frame is edge after the close: slim beams
+    /// cover a few per cent at most (four beams across a full-HD frame, 7 px bands: 3 %), noise
+    /// or texture about half. Not in the paper; same purpose as `max_skeleton_pixels`.
+    pub max_edge_fraction: f64,
 }
 
 impl Default for PaperParams {
@@ -59,6 +68,8 @@ impl Default for PaperParams {
             cluster: ClusterParams::default(),
             rule: SymmetryRule::default(),
             max_selection_error_px: 50.0,
+            max_skeleton_pixels: 150_000,
+            max_edge_fraction: 0.10,
         }
     }
 }
@@ -111,7 +122,29 @@ pub fn detect_lines(
     let gradient = edges::sobel_magnitude(&grey);
     let (binary, otsu_level) = edges::otsu_binarise(&gradient);
     let closed = edges::close(&binary, params.close_radius);
+    let edge = closed.as_raw().iter().filter(|&&v| v != 0).count();
+    let fraction = edge as f64 / (closed.width() as f64 * closed.height() as f64).max(1.0);
+    if fraction > params.max_edge_fraction {
+        return Err(EstimateError::NoBeams {
+            detail: format!(
+                "{:.0} % of the frame is edge after Otsu and the close (limit {:.0} %): too busy \
+                 for slim beams (noise or texture)",
+                100.0 * fraction,
+                100.0 * params.max_edge_fraction
+            ),
+        });
+    }
     let skeleton = thinning::zhang_suen(&closed);
+    let edge_pixels = skeleton.as_raw().iter().filter(|&&v| v != 0).count();
+    if edge_pixels > params.max_skeleton_pixels {
+        return Err(EstimateError::NoBeams {
+            detail: format!(
+                "the edge image has {edge_pixels} skeleton pixels (limit {}): too busy for slim \
+                 beams (noise or texture)",
+                params.max_skeleton_pixels
+            ),
+        });
+    }
     let mut hough = Hough::new();
     let (w, h) = (skeleton.width() as usize, skeleton.height() as usize);
     let segments: Vec<Segment> = hough
