@@ -516,7 +516,7 @@ impl Dynamics {
     /// The state of a vehicle now.
     pub fn vehicle_state(&self, id: VehicleId) -> Result<VehicleState, DynamicsError> {
         let v = self.vehicle(id)?;
-        let (pose, nu) = self.kinematics(v);
+        let (pose, nu) = Self::kinematics(v);
         let (nu_c, _) = self.current.body_velocity_and_rate(
             pose.translation.vector.z,
             &pose.rotation,
@@ -680,14 +680,14 @@ impl Dynamics {
             .ok_or(DynamicsError::UnknownVehicle(id.0))
     }
 
-    fn kinematics(&self, v: &Vehicle) -> (Isometry3<f64>, Vector6<f64>) {
+    fn kinematics(v: &Vehicle) -> (Isometry3<f64>, Vector6<f64>) {
         let lin = v.pose.rotation.inverse_transform_vector(&v.linvel);
         let ang = v.pose.rotation.inverse_transform_vector(&v.angvel);
         (v.pose, shoal_hydro::join(&lin, &ang))
     }
 
     fn apply_hydrodynamics(&mut self, i: usize, h: f64, free: bool) -> Result<(), DynamicsError> {
-        let (pose, nu) = self.kinematics(&self.vehicles[i]);
+        let (pose, nu) = Self::kinematics(&self.vehicles[i]);
         let attitude: UnitQuaternion<f64> = pose.rotation;
         let omega = shoal_hydro::angular(&nu);
         let z_dot = (attitude * shoal_hydro::linear(&nu)).z;
