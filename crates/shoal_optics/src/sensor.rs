@@ -309,35 +309,25 @@ pub(crate) fn expose(
         .for_each(|(i, (out, row))| {
             let y = roi.y0 + i as u32;
             let yn2 = ((f64::from(y) - k.cy) / k.fy).powi(2) as f32;
-            // Expected DN per channel, interleaved: background times vignetting, then the spans.
-            let bg = row.background.map(|c| c as f32 * g);
-            let mut mu = Vec::with_capacity(3 * width);
-            for &x2 in &xn2 {
-                let v = match vig {
-                    Vignetting::None => 1.0,
-                    Vignetting::Cos4 => {
+            // Vignetting of this row.
+            let vrow: Vec<f32> = match vig {
+                Vignetting::None => vec![1.0; width],
+                Vignetting::Cos4 => xn2
+                    .iter()
+                    .map(|&x2| {
                         let c2 = 1.0 / (1.0 + x2 + yn2);
                         c2 * c2
-                    }
-                    Vignetting::Polynomial(_) => vig.factor(f64::from(x2 + yn2)) as f32,
-                };
-                mu.extend_from_slice(&[bg[0] * v, bg[1] * v, bg[2] * v]);
-            }
-            let mut j = 0;
-            for &(a, b) in &row.spans {
-                for x in a..=b {
-                    let col = (x - roi.x0) as usize;
-                    let v = vig.factor(f64::from(xn2[col] + yn2)) as f32;
-                    for c in 0..3 {
-                        mu[3 * col + c] = row.values[j][c] as f32 * g * v;
-                    }
-                    j += 1;
-                }
-            }
+                    })
+                    .collect(),
+                Vignetting::Polynomial(_) => xn2
+                    .iter()
+                    .map(|&x2| vig.factor(f64::from(x2 + yn2)) as f32)
+                    .collect(),
+            };
+            // Standard normal deviates for the row, interleaved R, G, B, block by block
+            // (absolute columns), so a region of interest sees the same noise as the full frame.
+            let mut z = Vec::with_capacity(3 * width);
             if p.noise {
-                // Deviates for the row, block by block (absolute columns), so a region of
-                // interest sees the same noise as the full frame.
-                let mut z = Vec::with_capacity(3 * width);
                 let mut buf = vec![0.0_f32; 3 * block];
                 let x_end = (roi.x0 + roi.width) as usize;
                 let mut x = roi.x0 as usize;
@@ -345,19 +335,34 @@ pub(crate) fn expose(
                     let b = x / block;
                     let stop = ((b + 1) * block).min(x_end);
                     block_deviates(seed, y, b as u32, table, &mut buf);
-                    let from = 3 * (x - b * block);
-                    let to = 3 * (stop - b * block);
-                    z.extend_from_slice(&buf[from..to]);
+                    z.extend_from_slice(&buf[3 * (x - b * block)..3 * (stop - b * block)]);
                     x = stop;
                 }
-                for ((o, &m), &zv) in out.iter_mut().zip(&mu).zip(&z) {
-                    let m = m.max(0.0);
-                    let sigma = (m * shot + read2).sqrt();
-                    *o = quantise(m + sigma * zv);
-                }
             } else {
-                for (o, &m) in out.iter_mut().zip(&mu) {
-                    *o = quantise(m);
+                z.resize(3 * width, 0.0);
+            }
+            // One expected value → one 8-bit sample: shot and read noise, quantisation.
+            let sample = |m: f32, zv: f32| -> u8 {
+                let m = m.max(0.0);
+                quantise(m + (m * shot + read2).sqrt() * zv)
+            };
+            // Background everywhere (the veiling light times vignetting) ...
+            let bg = row.background.map(|c| c as f32 * g);
+            for ((px, &v), zs) in out.chunks_exact_mut(3).zip(&vrow).zip(z.chunks_exact(3)) {
+                px[0] = sample(bg[0] * v, zs[0]);
+                px[1] = sample(bg[1] * v, zs[1]);
+                px[2] = sample(bg[2] * v, zs[2]);
+            }
+            // ... then the explicit pixels near beams and on hulls, with the same deviates.
+            let mut j = 0;
+            for &(a, b) in &row.spans {
+                for x in a..=b {
+                    let col = (x - roi.x0) as usize;
+                    let v = vrow[col];
+                    for c in 0..3 {
+                        out[3 * col + c] = sample(row.values[j][c] as f32 * g * v, z[3 * col + c]);
+                    }
+                    j += 1;
                 }
             }
         });

@@ -538,3 +538,58 @@ fn noise_statistics_match_the_sensor_model() {
         "variance {var} vs {expected}"
     );
 }
+
+/// With lens distortion (barrel, k1 = −0.2) the beam's ridge follows the distorted projection of
+/// the 3D beam — a curve — within 0.1 px.
+#[test]
+fn distorted_camera_bends_the_beam() {
+    let d = shoal_math::Distortion::from_array([-0.2, 0.0, 0.0, 0.0, 0.0]);
+    let cam = Camera::new(Intrinsics::centred(640, 480, 500.0), Some(d)).unwrap();
+    let water = dark_water(0.15, 0.04, 0.92);
+    let origin = Point3::new(-2.0, 0.9, 3.0);
+    let sensor = SensorParams {
+        defocus_sigma_px: 0.7,
+        ..bare_sensor()
+    };
+    let img = render_radiance(
+        &scene_of(water, single_beam(origin, Vector3::x(), collimated())),
+        &cam,
+        &sensor,
+    );
+    let mut worst: f64 = 0.0;
+    let mut bends: Vec<f64> = Vec::new();
+    for x in (40..600).step_by(80) {
+        let col = f64::from(x);
+        let px = |s: f64| cam.project(&(origin + Vector3::x() * s)).unwrap();
+        let (mut lo, mut hi) = (0.0, 4.0);
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if (px(lo).x - col) * (px(mid).x - col) <= 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let v_true = px(0.5 * (lo + hi)).y;
+        bends.push(v_true);
+        let guess = v_true.round() as u32;
+        let imax = (guess - 5..=guess + 5)
+            .max_by(|&a, &b| img.get(x, a)[2].total_cmp(&img.get(x, b)[2]))
+            .unwrap();
+        let (a, b, c) = (
+            img.get(x, imax - 1)[2].ln(),
+            img.get(x, imax)[2].ln(),
+            img.get(x, imax + 1)[2].ln(),
+        );
+        let v_fit = f64::from(imax) + 0.5 * (a - c) / (a - 2.0 * b + c);
+        worst = worst.max((v_fit - v_true).abs());
+    }
+    // The projection really is curved (barrel distortion pulls the ends toward the centre).
+    let spread = bends.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        - bends.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(
+        spread > 5.0,
+        "projected beam is nearly straight: {spread} px"
+    );
+    assert!(worst < 0.1, "worst ridge offset {worst} px");
+}
