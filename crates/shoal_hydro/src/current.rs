@@ -27,6 +27,7 @@ impl Current {
 
     /// Velocity at depth `z` and its derivative with respect to depth.
     #[must_use]
+    #[inline]
     pub fn velocity_and_gradient(&self, z: f64) -> (Vector3, Vector3) {
         match self {
             Self::None => (Vector3::zeros(), Vector3::zeros()),
@@ -59,6 +60,7 @@ impl Current {
     /// ν̇_c = [Rᵀ (∂v_c/∂z) ż − ω × Rᵀ v_c; 0], for the vehicle at `z` with attitude
     /// `world_from_body`, body angular rate `omega` and depth rate `z_dot`.
     #[must_use]
+    #[inline]
     pub fn body_velocity_and_rate(
         &self,
         z: f64,

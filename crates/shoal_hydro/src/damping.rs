@@ -75,6 +75,7 @@ impl Damping {
 
     /// D(ν_r) ν_r: the damping force and moment (to be subtracted from τ).
     #[must_use]
+    #[inline]
     pub fn force(&self, nu_r: &Vector6) -> Vector6 {
         let abs_sq = nu_r.map(|x| x * x.abs());
         self.linear * nu_r + self.quadratic * abs_sq

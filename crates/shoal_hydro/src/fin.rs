@@ -93,6 +93,7 @@ impl FinParams {
 
     /// Fin angle after `dt` seconds from `angle` toward `command`, within the limits.
     #[must_use]
+    #[inline]
     pub fn step_angle(&self, angle: f64, command: f64, dt: f64) -> f64 {
         let target = if command.is_finite() {
             command.clamp(-self.max_deflection, self.max_deflection)
@@ -119,6 +120,7 @@ impl FinParams {
     /// Force and moment on the body `[F; r × F]` at deflection `delta` (rad) in water of density
     /// `rho` for the relative velocity `nu_r`.
     #[must_use]
+    #[inline]
     pub fn wrench(&self, delta: f64, nu_r: &Vector6, rho: f64) -> Vector6 {
         let vp = self.plane_velocity(nu_r);
         let speed2 = vp.norm_squared();
@@ -146,6 +148,7 @@ impl FinParams {
         crate::join(&f, &self.position.cross(&f))
     }
 
+    #[inline]
     fn plane_velocity(&self, nu_r: &Vector6) -> Vector3 {
         let v = crate::linear(nu_r) + crate::angular(nu_r).cross(&self.position);
         v - self.span_axis * self.span_axis.dot(&v)

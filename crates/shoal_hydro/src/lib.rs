@@ -69,24 +69,28 @@ pub enum HydroError {
 
 /// The skew-symmetric cross-product matrix S(a), with S(a) b = a × b.
 #[must_use]
+#[inline]
 pub fn skew(a: &Vector3) -> Matrix3 {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
 /// The linear part `[u, v, w]` of a 6-vector.
 #[must_use]
+#[inline]
 pub fn linear(x: &Vector6) -> Vector3 {
     Vector3::new(x[0], x[1], x[2])
 }
 
 /// The angular part `[p, q, r]` of a 6-vector.
 #[must_use]
+#[inline]
 pub fn angular(x: &Vector6) -> Vector3 {
     Vector3::new(x[3], x[4], x[5])
 }
 
 /// Join a linear and an angular 3-vector into a 6-vector.
 #[must_use]
+#[inline]
 pub fn join(lin: &Vector3, ang: &Vector3) -> Vector6 {
     Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
 }

@@ -244,6 +244,7 @@ impl VehicleModel {
 
     /// τ from thrusters and fins for the actuator state and relative velocity ν_r.
     #[must_use]
+    #[inline]
     pub fn actuator_wrench(&self, state: &ActuatorState, nu_r: &Vector6) -> Vector6 {
         let mut tau = Vector6::zeros();
         for (i, t) in self.params.thrusters.iter().enumerate() {
@@ -258,6 +259,7 @@ impl VehicleModel {
 
     /// All forces except the external τ: −C_RB(ν)ν − C_A(ν_r)ν_r − D(ν_r)ν_r − g(η) + M_A ν̇_c.
     #[must_use]
+    #[inline]
     pub fn internal_forces(
         &self,
         attitude: &UnitQuaternion<f64>,
@@ -275,6 +277,7 @@ impl VehicleModel {
 
     /// ν̇ for the attitude, velocity, current (ν_c and its body-frame rate) and external τ.
     #[must_use]
+    #[inline]
     pub fn acceleration(
         &self,
         attitude: &UnitQuaternion<f64>,

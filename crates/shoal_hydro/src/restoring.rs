@@ -27,6 +27,7 @@ pub struct Hydrostatics {
 impl Hydrostatics {
     /// g(η) in the body frame for the attitude `world_from_body`.
     #[must_use]
+    #[inline]
     pub fn restoring(&self, world_from_body: &UnitQuaternion<f64>) -> Vector6 {
         let down = world_from_body.inverse_transform_vector(&Vector3::z());
         let f_g = down * self.weight;

@@ -54,6 +54,7 @@ pub fn coriolis_matrix(mass: &Matrix6, nu: &Vector6) -> Matrix6 {
 
 /// C(ν) ν computed directly: `[ν2 × a; ν1 × a + ν2 × b]`, a = M11 ν1 + M12 ν2, b = M21 ν1 + M22 ν2.
 #[must_use]
+#[inline]
 pub fn coriolis_times(mass: &Matrix6, nu: &Vector6) -> Vector6 {
     let (a, b) = momenta(mass, nu);
     let v1 = linear(nu);
@@ -61,6 +62,7 @@ pub fn coriolis_times(mass: &Matrix6, nu: &Vector6) -> Vector6 {
     crate::join(&v2.cross(&a), &(v1.cross(&a) + v2.cross(&b)))
 }
 
+#[inline]
 fn momenta(mass: &Matrix6, nu: &Vector6) -> (Vector3, Vector3) {
     let h = mass * nu;
     (linear(&h), angular(&h))

@@ -68,6 +68,7 @@ impl ThrusterParams {
 
     /// The rate the rotor is driven toward: dead band, then saturation.
     #[must_use]
+    #[inline]
     pub fn effective_command(&self, command: f64) -> f64 {
         if !command.is_finite() || command.abs() < self.dead_band {
             0.0
@@ -78,6 +79,7 @@ impl ThrusterParams {
 
     /// Rotor rate after `dt` seconds from `rate` under `command` (exact first-order step).
     #[must_use]
+    #[inline]
     pub fn step_rate(&self, rate: f64, command: f64, dt: f64) -> f64 {
         let target = self.effective_command(command);
         if self.time_constant <= 0.0 {
@@ -88,6 +90,7 @@ impl ThrusterParams {
 
     /// Thrust (N) at rotor rate `rate` (rad/s).
     #[must_use]
+    #[inline]
     pub fn thrust(&self, rate: f64) -> f64 {
         let k = if rate >= 0.0 {
             self.thrust_coeff
@@ -99,6 +102,7 @@ impl ThrusterParams {
 
     /// Force and moment on the body at rotor rate `rate`: `[T d; r × T d + Q d]`.
     #[must_use]
+    #[inline]
     pub fn wrench(&self, rate: f64) -> Vector6 {
         let f = self.direction * self.thrust(rate);
         let q = self.direction * (self.torque_coeff * rate * rate.abs());
