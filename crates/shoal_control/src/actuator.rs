@@ -65,13 +65,14 @@ pub struct ThrustCurve {
 }
 
 impl ThrustCurve {
-    /// Blue Robotics T200 at 16 V, approximately: ~51 N forward and ~40 N reverse near 3700 rpm
-    /// (≈ 387 rad/s).
+    /// Blue Robotics T200 at 16 V: 51.5 N forward and 40.2 N reverse at 3800 rpm (397.9 rad/s),
+    /// as the BlueROV2 Heavy vehicle file.
     #[must_use]
     pub fn t200() -> Self {
+        let w = 3800.0 * std::f64::consts::TAU / 60.0;
         Self {
-            k_forward: 3.4e-4,
-            k_reverse: 2.7e-4,
+            k_forward: 51.5 / (w * w),
+            k_reverse: 40.2 / (w * w),
         }
     }
 
@@ -117,35 +118,30 @@ pub struct ThrusterConfig {
 }
 
 impl ThrusterConfig {
-    /// BlueROV2 Heavy (8 × T200): four vectored horizontal thrusters at 45° at
-    /// (±0.156, ±0.111, 0.085) m and four vertical ones at (±0.120, ±0.218, 0) m, as in von Benzon
-    /// et al. 2022 (JMSE) and Blue Robotics' frame drawing; limits ±40 N (the T200's reverse limit
-    /// at 16 V, used both ways so the allocation is symmetric).
+    /// BlueROV2 Heavy (8 × T200), as `worlds/vehicles/bluerov2_heavy.toml` (same order, positions
+    /// and directions: von Benzon et al. 2022, JMSE): four vectored horizontal thrusters at
+    /// (±0.156, ±0.111, 0.085) m, four vertical ones at (±0.120, ±0.218, 0) m; limits 51.5 N
+    /// forward and 40.2 N reverse (T200 at 16 V, 3800 rpm).
     #[must_use]
     pub fn bluerov2_heavy() -> Self {
         let s = std::f64::consts::FRAC_1_SQRT_2;
-        let h = |x: f64, y: f64, dx: f64, dy: f64| Thruster {
-            position: Vector3::new(x, y, 0.085),
-            direction: Vector3::new(dx, dy, 0.0),
-            min_thrust: -40.0,
-            max_thrust: 40.0,
+        let t = |x: f64, y: f64, z: f64, d: Vector3<f64>| Thruster {
+            position: Vector3::new(x, y, z),
+            direction: d,
+            min_thrust: -40.2,
+            max_thrust: 51.5,
         };
-        let v = |x: f64, y: f64| Thruster {
-            position: Vector3::new(x, y, 0.0),
-            direction: Vector3::new(0.0, 0.0, 1.0),
-            min_thrust: -40.0,
-            max_thrust: 40.0,
-        };
+        let down = Vector3::new(0.0, 0.0, 1.0);
         Self {
             thrusters: vec![
-                h(0.156, 0.111, s, -s),
-                h(0.156, -0.111, s, s),
-                h(-0.156, 0.111, s, s),
-                h(-0.156, -0.111, s, -s),
-                v(0.120, 0.218),
-                v(0.120, -0.218),
-                v(-0.120, 0.218),
-                v(-0.120, -0.218),
+                t(0.156, 0.111, 0.085, Vector3::new(s, -s, 0.0)),
+                t(0.156, -0.111, 0.085, Vector3::new(s, s, 0.0)),
+                t(-0.156, 0.111, 0.085, Vector3::new(-s, -s, 0.0)),
+                t(-0.156, -0.111, 0.085, Vector3::new(-s, s, 0.0)),
+                t(0.120, 0.218, 0.0, down),
+                t(0.120, -0.218, 0.0, down),
+                t(-0.120, 0.218, 0.0, down),
+                t(-0.120, -0.218, 0.0, down),
             ],
             curve: ThrustCurve::t200(),
         }
@@ -305,6 +301,12 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    fn within_limits(a: &ThrusterAllocator, f: &[f64]) -> bool {
+        f.iter()
+            .zip(&a.config().thrusters)
+            .all(|(x, t)| *x >= t.min_thrust - 1e-12 && *x <= t.max_thrust + 1e-12)
+    }
+
     /// An attainable wrench (well inside the thrusters' limits) is reproduced exactly: B f = τ,
     /// for surge, sway, heave, yaw and a mixed demand, and every thrust is within its limits.
     #[test]
@@ -319,7 +321,7 @@ mod tests {
         ] {
             let f = a.allocate(&tau);
             assert_relative_eq!(a.wrench(&f), tau, epsilon = 1e-9);
-            assert!(f.iter().all(|x| x.abs() <= 40.0 + 1e-12));
+            assert!(within_limits(&a, &f));
         }
     }
 
@@ -331,12 +333,13 @@ mod tests {
         let a = ThrusterAllocator::new(ThrusterConfig::bluerov2_heavy()).unwrap();
         let tau = Vector6::new(150.0, 40.0, 60.0, 0.0, 0.0, 10.0);
         let f = a.allocate(&tau);
-        assert!(f.iter().all(|x| x.abs() <= 40.0 + 1e-12));
+        assert!(within_limits(&a, &f));
         let b = a.config().matrix();
         let naive: Vec<f64> = (b.pseudo_inverse(1e-9).unwrap()
             * DVector::from_column_slice(tau.as_slice()))
         .iter()
-        .map(|x| x.clamp(-40.0, 40.0))
+        .zip(&a.config().thrusters)
+        .map(|(x, t)| x.clamp(t.min_thrust, t.max_thrust))
         .collect();
         let err_redistributed = (a.wrench(&f) - tau).norm();
         let err_naive = (a.wrench(&naive) - tau).norm();
@@ -344,7 +347,7 @@ mod tests {
             err_redistributed <= err_naive + 1e-9,
             "{err_redistributed} vs {err_naive}"
         );
-        // Max surge with all four horizontal thrusters at 40 N: 4·40·cos45° ≈ 113 N.
+        // Max surge: two thrusters forward (51.5 N) and two reversed (40.2 N) at 45°: 129.7 N.
         assert!(a.wrench(&f)[0] > 100.0);
 
         let yaw = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 100.0);

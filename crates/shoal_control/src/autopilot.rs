@@ -53,7 +53,7 @@ pub struct TorpedoParams {
     /// Steady propeller rate per unit surge speed, rad/s per m/s (feed-forward).
     /// Default 1500 rpm / 1.51 m/s = 104.0.
     pub rate_per_speed: f64,
-    /// Propeller rate limits, rad/s. Default −100 … 250 (≈ 2400 rpm).
+    /// Propeller rate limits, rad/s. Default ±178 (1700 rpm, the REMUS vehicle file's limit).
     pub min_propeller_rate: f64,
     pub max_propeller_rate: f64,
     /// Fin deflection limit (rudder and elevator), rad. Default 13.6°.
@@ -71,10 +71,10 @@ pub struct TorpedoParams {
     /// Pitch loop: pitch error → elevator (rad per rad; kd in s on the pitch rate).
     pub pitch: PidParams,
     /// Sign of the yaw moment N a positive rudder makes (+1: bow to starboard). Prestero's
-    /// REMUS model (N_δr < 0): −1.
+    /// REMUS model (N_δr < 0) and shoal_hydro's fins with span axis +z aft: −1.
     pub rudder_yaw_sign: f64,
-    /// Sign of the pitch moment M a positive elevator makes (+1: nose up). Prestero (M_δs < 0):
-    /// −1.
+    /// Sign of the pitch moment M a positive elevator makes (+1: nose up). Prestero (M_δs < 0)
+    /// and shoal_hydro's fins with span axis +y aft: −1.
     pub elevator_pitch_sign: f64,
     /// Gain turning a [`Demand::Station`] position error into a speed demand, 1/s. Default 0.3.
     pub station_gain: f64,
@@ -89,8 +89,8 @@ impl TorpedoParams {
         let max_fin = 13.6_f64.to_radians();
         Self {
             rate_per_speed: 1500.0 * std::f64::consts::TAU / 60.0 / 1.51,
-            min_propeller_rate: -100.0,
-            max_propeller_rate: 250.0,
+            min_propeller_rate: -1700.0 * std::f64::consts::TAU / 60.0,
+            max_propeller_rate: 1700.0 * std::f64::consts::TAU / 60.0,
             max_fin,
             max_pitch: 20.0_f64.to_radians(),
             speed: PidParams::new(40.0, 8.0, 0.0, 120.0),
@@ -601,7 +601,7 @@ mod tests {
 
     /// The fully actuated autopilot station-keeps the holonomic model: from rest 3 m away and
     /// 1 m too shallow, with −2 N net buoyancy, it comes within 5 cm of the point and 1° of the
-    /// heading, and every thrust stays inside the T200 limits.
+    /// heading, and every thrust stays inside the T200 limits (−40.2 … 51.5 N).
     #[test]
     fn fully_actuated_station_keeping() {
         let mut ap = FullyActuatedAutopilot::new(FullyActuatedParams::bluerov2_heavy()).unwrap();
@@ -616,7 +616,11 @@ mod tests {
             };
             let cmd = ap.command(&demand, &nav, 0.05);
             if let ActuatorCommand::Thrusters { thrust, .. } = &cmd {
-                assert!(thrust.iter().all(|t| t.abs() <= 40.0 + 1e-9));
+                assert!(
+                    thrust
+                        .iter()
+                        .all(|t| (-40.2 - 1e-9..=51.5 + 1e-9).contains(t))
+                );
             }
             v.step(&cmd, 0.05);
         }
