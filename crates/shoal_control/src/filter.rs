@@ -20,7 +20,8 @@
 //! `body_from_target = body_from_camera · camera_from_pattern · pattern_from_target`, rotated into
 //! the navigation frame with the watcher's attitude at the capture time. The estimator's 6×6
 //! covariance (rotation vector then translation, perturbation in the camera frame, as
-//! `shoal_vision::Estimate::covariance`) is carried through the exact Jacobian of that chain;
+//! `shoal_vision::Estimate::covariance`, whose precise mode uses exactly this left increment
+//! `R ← exp(ω) R`, `t ← t + δt`) is carried through the exact Jacobian of that chain;
 //! without one a range-dependent default ([`MeasurementNoise`]) is used.
 //!
 //! **Gating**: the normalised innovation squared `NIS = yᵀ S⁻¹ y` (6 degrees of freedom) is
@@ -67,9 +68,9 @@ pub struct FilterGeometry {
 
 impl FilterGeometry {
     /// A camera looking forward from `camera_x` m ahead of the body origin (camera z = body x,
-    /// camera x = body y, camera y = body z), and a pattern at `pattern_x` m on the target's
-    /// x axis with the same axis permutation, facing aft is *not* assumed: the pattern frame is
-    /// the target frame rotated like the camera (pattern z along target x).
+    /// camera x = body y, camera y = body z, design.md's convention), and a pattern at
+    /// `pattern_x` m on the target's x axis whose frame is the target frame rotated the same way
+    /// (pattern z along target x). Real mounts come from the world file.
     #[must_use]
     pub fn forward_camera(camera_x: f64, pattern_x: f64) -> Self {
         Self {
