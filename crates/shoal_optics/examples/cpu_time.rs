@@ -37,6 +37,16 @@ fn main() {
         ],
         hulls: vec![],
     };
+    let axis_along_view = nalgebra::Matrix3::new(0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0);
+    let hull_at = |x: f64, y: f64| {
+        shoal_math::pose::pose_from_matrix(&axis_along_view, &nalgebra::Vector3::new(x, y, 8.7))
+            .unwrap()
+    };
+    let mut with_hulls = two.clone();
+    with_hulls.hulls = vec![
+        (shoal_optics::Hull::remus100(), hull_at(-0.45, -0.25)),
+        (shoal_optics::Hull::remus100(), hull_at(0.45, 0.25)),
+    ];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -46,7 +56,11 @@ fn main() {
         noise: false,
         ..sensor
     };
-    for (name, scene) in [("paper_10m", &one), ("two_patterns (no hulls)", &two)] {
+    for (name, scene) in [
+        ("paper_10m", &one),
+        ("two_patterns (no hulls)", &two),
+        ("two_patterns with hulls", &with_hulls),
+    ] {
         // Pixels the beams reach (radiance above the background).
         let lit = shoal_optics::render_radiance(scene, &cam, &sensor);
         let bg = shoal_optics::render_radiance(

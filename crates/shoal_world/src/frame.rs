@@ -809,6 +809,17 @@ translation = [0.0, 0.0, 10.5]
     }
 
     #[test]
+    fn scene_needs_water_and_pose() {
+        let f = parse(GOOD).unwrap();
+        let scene = f.scene(Path::new("f.toml")).unwrap();
+        assert_eq!(scene.patterns.len(), 1);
+        assert!((scene.patterns[0].1.translation.vector.z - 10.0).abs() < 1e-15);
+        let no_pose = parse(GOOD.split("[pose]").next().unwrap()).unwrap();
+        let e = no_pose.scene(Path::new("f.toml")).unwrap_err().to_string();
+        assert!(e.starts_with("f.toml: `pose`: table missing"), "{e}");
+    }
+
+    #[test]
     fn io_error_names_the_file() {
         let e = load_frame(Path::new("/nonexistent/frame.toml"))
             .unwrap_err()
