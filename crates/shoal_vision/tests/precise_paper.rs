@@ -2,7 +2,12 @@
 //! anti-aliased 3-px lines; the default mode over the paper's three sweeps must reach the issue's
 //! targets: translation error ≤ 0.5 % (median ≤ 0.2 %), rotation error ≤ 3° for β < 20° and
 //! ≤ 1° for β ≥ 20°.
-#![allow(clippy::unwrap_used)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::format_push_string,
+    clippy::must_use_candidate,
+    clippy::uninlined_format_args
+)]
 
 mod precise_support;
 
@@ -14,9 +19,11 @@ fn run(theta_deg: f64, range_m: f64, yaw_deg: f64) -> (f64, f64) {
     let pose = paper_pose(range_m, yaw_deg);
     let lights = paper_lights(theta_deg, pose, 450.0);
     let img = paper_style(&camera, &lights, 0.6);
-    if std::env::var_os("SHOAL_SAVE_PNG").is_some() {
-        img.save(format!("/tmp/pv/paper_{theta_deg}_{range_m}_{yaw_deg}.png"))
-            .unwrap();
+    if let Some(dir) = std::env::var_os("SHOAL_SAVE_PNG") {
+        img.save(
+            std::path::Path::new(&dir).join(format!("paper_{theta_deg}_{range_m}_{yaw_deg}.png")),
+        )
+        .unwrap();
     }
     let target = Target::new(camera, lights.pattern.clone(), 450.0);
     match estimate(&img, &target, Mode::Default) {

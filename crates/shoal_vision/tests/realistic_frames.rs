@@ -6,7 +6,12 @@
 //! Invariants checked: of the frames whose dimmest beam has a peak SNR ≥ 8, at least 95 % are
 //! answered within 1 % translation and 3° rotation error; no frame at all is answered "ok" with a
 //! translation error above 10 %.
-#![allow(clippy::unwrap_used)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::format_push_string,
+    clippy::must_use_candidate,
+    clippy::uninlined_format_args
+)]
 
 mod precise_support;
 
@@ -119,8 +124,10 @@ fn realistic_frames_meet_the_targets() {
                 format!("no pose: {e}")
             }
         };
-        if std::env::var_os("SHOAL_SAVE_PNG").is_some() {
-            r.image.save(format!("/tmp/pv/real_{i}.png")).unwrap();
+        if let Some(dir) = std::env::var_os("SHOAL_SAVE_PNG") {
+            r.image
+                .save(std::path::Path::new(&dir).join(format!("real_{i}.png")))
+                .unwrap();
         }
         report.push_str(&format!(
             "#{i:>3} f {:>4} c {:.2} R {:>5.2} snr {:>6.1} distr {} : {line}\n",

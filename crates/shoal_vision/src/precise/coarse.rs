@@ -97,10 +97,13 @@ pub struct CoarseResult {
     pub candidates: usize,
 }
 
+/// Largest block factor (block sums of 255·s must fit a u16 per row).
+pub const MAX_BLOCK: u32 = 255;
+
 /// Block factor for an image of this height.
 #[must_use]
 pub fn block_factor(height: u32, params: &CoarseParams) -> u32 {
-    (height / params.target_rows.max(1)).clamp(1, params.max_factor.max(1))
+    (height / params.target_rows.max(1)).clamp(1, params.max_factor.clamp(1, MAX_BLOCK))
 }
 
 fn median_in_place(v: &mut [f32]) -> f32 {
@@ -137,12 +140,21 @@ pub fn pixel_noise_sigma(image: &RgbImage, matched: &Matched) -> f32 {
             diffs.push(matched.along(c).abs());
         }
     }
-    // MAD of a difference of two iid samples: σ·√2·0.6745.
-    let mad = median_in_place(&mut diffs);
-    (mad / (0.6745 * std::f32::consts::SQRT_2)).max(0.3)
+    // Mean of the smallest 95 % of |d| for d = a − b of two iid N(0, σ²) samples is
+    // 0.7169·σ·√2. A trimmed mean rather than the median: on dark, coarsely quantised images most
+    // differences are 0 and the median would say "no noise".
+    if diffs.is_empty() {
+        return 1.0;
+    }
+    let keep = (diffs.len() * 95 / 100).max(1);
+    diffs.select_nth_unstable_by(keep - 1, f32::total_cmp);
+    let mean = diffs[..keep].iter().sum::<f32>() / keep as f32;
+    (mean / (0.7169 * std::f32::consts::SQRT_2)).max(0.3)
 }
 
-/// Block means of the image, `s`×`s` blocks, complete blocks only.
+/// Block means of the image, `s`×`s` blocks, complete blocks only. The `s` rows of a block row
+/// are first summed byte-wise (a loop the compiler vectorises), then each block's pixels are
+/// summed per channel once.
 fn decimate(image: &RgbImage, s: u32) -> (usize, usize, Vec<[f32; 3]>) {
     let (w, h) = image.dimensions();
     let (dw, dh) = ((w / s) as usize, (h / s) as usize);
@@ -150,11 +162,18 @@ fn decimate(image: &RgbImage, s: u32) -> (usize, usize, Vec<[f32; 3]>) {
     let raw = image.as_raw();
     let stride = w as usize * 3;
     let s = s as usize;
-    for y in 0..dh * s {
-        let row = &raw[y * stride..y * stride + dw * s * 3];
-        let out = &mut acc[(y / s) * dw..(y / s + 1) * dw];
-        for (bx, cell) in out.iter_mut().enumerate() {
-            let block = &row[bx * s * 3..(bx + 1) * s * 3];
+    let used = dw * s * 3;
+    // s ≤ MAX_BLOCK keeps 255·s within u16.
+    let mut rowsum = vec![0u16; used];
+    for by in 0..dh {
+        rowsum.fill(0);
+        for y in by * s..(by + 1) * s {
+            for (a, &b) in rowsum.iter_mut().zip(&raw[y * stride..y * stride + used]) {
+                *a += u16::from(b);
+            }
+        }
+        let out = &mut acc[by * dw..(by + 1) * dw];
+        for (cell, block) in out.iter_mut().zip(rowsum.chunks_exact(3 * s)) {
             for p in block.chunks_exact(3) {
                 cell[0] += u32::from(p[0]);
                 cell[1] += u32::from(p[1]);
@@ -258,7 +277,7 @@ pub fn detect(image: &RgbImage, matched: &Matched, params: &CoarseParams) -> Coa
     let mut along: Vec<f32> = blocks
         .iter()
         .zip(&bg)
-        .step_by(3)
+        .step_by(5)
         .map(|(b, g)| matched.along([b[0] - g[0], b[1] - g[1], b[2] - g[2]]).abs())
         .collect();
     let block_sigma = (median_in_place(&mut along) / 0.6745).max(0.05);
@@ -323,8 +342,10 @@ fn hough_lines(
         })
         .collect();
     let mut acc = vec![0u32; n_theta * n_rho];
+    let rho_max = (n_rho - 1) as f64;
+    // ρ + diag + ½ is ≥ 0 for every point of the image, so truncation rounds to nearest.
     let rho_bin = |x: f64, y: f64, (c, s): (f64, f64)| -> usize {
-        ((x * c + y * s).round() + diag as f64).clamp(0.0, (n_rho - 1) as f64) as usize
+        (x * c + y * s + diag as f64 + 0.5).clamp(0.0, rho_max) as usize
     };
     let vote = |acc: &mut [u32], x: f64, y: f64, add: bool| {
         for (i, &cs) in trig.iter().enumerate() {
@@ -342,13 +363,14 @@ fn hough_lines(
     let mut alive = vec![true; cands.len()];
     let mut lines = Vec::new();
     while lines.len() < params.max_lines {
-        let Some((best, &votes)) = acc
-            .iter()
-            .enumerate()
-            .max_by_key(|&(i, v)| (*v, usize::MAX - i))
-        else {
-            break;
-        };
+        // First cell with the most votes (a plain scan: this runs once per extracted line).
+        let (mut best, mut votes) = (0usize, 0u32);
+        for (i, &v) in acc.iter().enumerate() {
+            if v > votes {
+                votes = v;
+                best = i;
+            }
+        }
         if votes < params.min_votes {
             break;
         }

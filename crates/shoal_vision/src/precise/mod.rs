@@ -86,6 +86,8 @@ pub struct PreciseParams {
     pub power_max_dcos: f64,
     /// Fewest pixels on each side of an image.
     pub min_image_side: u32,
+    /// Lines whose median peak signal is below this many pixel-noise sigmas are dropped.
+    pub min_line_snr: f64,
 }
 
 impl Default for PreciseParams {
@@ -107,6 +109,7 @@ impl Default for PreciseParams {
             power_margin: 0.15,
             power_max_dcos: 0.15,
             min_image_side: 16,
+            min_line_snr: 4.5,
         }
     }
 }
@@ -190,7 +193,8 @@ pub fn detect(
             &others,
             block,
             &params.ridge,
-        ) {
+        ) && l.peak_snr >= params.min_line_snr
+        {
             lines.push(l);
         }
     }

@@ -39,6 +39,13 @@ pub struct RidgeParams {
     pub tukey_c: f64,
     /// Floor on the residual sigma used for reweighting, pixels.
     pub min_residual_sigma: f64,
+    /// Sections set the line's extent only if their signal is at least this fraction of the
+    /// median section signal.
+    pub extent_fraction: f64,
+    /// Sections further apart than this along the line start a new run, pixels; runs shorter
+    /// than `extent_min_run` sections (or a tenth of the sections) do not count for the extent.
+    pub extent_gap_px: f64,
+    pub extent_min_run: usize,
 }
 
 impl Default for RidgeParams {
@@ -55,6 +62,9 @@ impl Default for RidgeParams {
             passes: 3,
             tukey_c: 4.685,
             min_residual_sigma: 0.02,
+            extent_fraction: 0.2,
+            extent_gap_px: 12.0,
+            extent_min_run: 5,
         }
     }
 }
@@ -117,8 +127,12 @@ struct Section {
     p: Vector2<f64>,
     weight: f64,
     signal: f64,
-    peak_snr: f64,
+    peak: f64,
     width: f64,
+    /// Sample variance of the matched signal over the section's baseline samples.
+    baseline_var: f64,
+    /// Window length, pixels.
+    window: f64,
 }
 
 /// A line under refinement: point, unit direction, extent.
@@ -226,6 +240,14 @@ pub fn refine(
                 }
             }
             let inv = 1.0 / (2 * nbu) as f32;
+            let outer: Vec<f64> = values[..nbu]
+                .iter()
+                .chain(&values[values.len() - nbu..])
+                .map(|v| f64::from(matched.along(*v)))
+                .collect();
+            let outer_mean = outer.iter().sum::<f64>() / outer.len() as f64;
+            let baseline_var = outer.iter().map(|v| (v - outer_mean).powi(2)).sum::<f64>()
+                / (outer.len() as f64 - 1.0).max(1.0);
             base = base.map(|b| b * inv);
             let mut sum_c = [0f32; 3];
             let (mut s0, mut s1, mut s2, mut peak) = (0f64, 0f64, 0f64, f64::MIN);
@@ -259,10 +281,23 @@ pub fn refine(
                 p,
                 weight: s0 * s0,
                 signal: s0,
-                peak_snr: peak / f64::from(pixel_sigma),
+                peak,
                 width,
+                baseline_var,
+                window: (2 * r + 1) as f64,
             });
         }
+        // The noise next to this beam (shot noise grows with the veiling and glow around it,
+        // and a global estimate can be too low on dark, quantised frames): the mean baseline
+        // variance of the sections, without its top decile. Sections too faint for it go.
+        let local_sigma = {
+            let mut v: Vec<f64> = sections.iter().map(|s| s.baseline_var).collect();
+            v.sort_by(f64::total_cmp);
+            let keep = (v.len() * 9 / 10).max(1).min(v.len());
+            let mean = v[..keep].iter().sum::<f64>() / keep.max(1) as f64;
+            mean.sqrt().max(f64::from(pixel_sigma))
+        };
+        sections.retain(|s| s.signal > params.min_section_sigma * local_sigma * s.window.sqrt());
         if sections.len() < params.min_sections {
             return result;
         }
@@ -272,10 +307,34 @@ pub fn refine(
         let mut widths: Vec<f64> = sections.iter().map(|s| s.width).collect();
         let width = median(&mut widths);
         let dir = fit.direction();
-        let ts: Vec<f64> = fit.kept.iter().map(|&i| dir.dot(&sections[i].p)).collect();
-        let (tmin, tmax) = ts
+        // Extent from the sections carrying a real part of the beam's signal (faint sections
+        // far along the line, e.g. glow near the noise floor, do not extend it).
+        let mut kept_signal: Vec<f64> = fit.kept.iter().map(|&i| sections[i].signal).collect();
+        let strong = params.extent_fraction * median(&mut kept_signal);
+        let mut ts: Vec<f64> = fit
+            .kept
             .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), &t| (a.min(t), b.max(t)));
+            .filter(|&&i| sections[i].signal >= strong)
+            .map(|&i| dir.dot(&sections[i].p))
+            .collect();
+        // Runs of sections no more than `extent_gap_px` apart; isolated sections (noise that
+        // happened to pass) are not part of the extent.
+        ts.sort_by(f64::total_cmp);
+        let min_run = (ts.len() / 10).max(params.extent_min_run);
+        let (mut tmin, mut tmax) = (f64::MAX, f64::MIN);
+        let mut start = 0;
+        for i in 1..=ts.len() {
+            if i == ts.len() || ts[i] - ts[i - 1] > params.extent_gap_px {
+                if i - start >= min_run {
+                    tmin = tmin.min(ts[start]);
+                    tmax = tmax.max(ts[i - 1]);
+                }
+                start = i;
+            }
+        }
+        if tmin > tmax {
+            return result;
+        }
         let foot = fit.normal * fit.d;
         cur = Current {
             point: foot,
@@ -284,7 +343,11 @@ pub fn refine(
             t1: tmax + 2.0 * block,
         };
         let mut signals: Vec<f64> = fit.kept.iter().map(|&i| sections[i].signal).collect();
-        let mut snrs: Vec<f64> = fit.kept.iter().map(|&i| sections[i].peak_snr).collect();
+        let mut snrs: Vec<f64> = fit
+            .kept
+            .iter()
+            .map(|&i| sections[i].peak / local_sigma)
+            .collect();
         result = Some(BeamLine {
             normal: fit.normal,
             d: fit.d,
