@@ -85,11 +85,17 @@ pub struct Hough {
     /// Per angle, the range of ρ bins the last run could have touched (zeroed before the next).
     dirty: Vec<(usize, usize)>,
     dims: (usize, usize),
-    mask: Vec<u8>,
+    /// 1 + index into `base` where the pixel is still foreground, 0 elsewhere.
+    mask: Vec<u32>,
     /// Foreground pixels of the prepared image, in raster order.
     base: Vec<(i32, i32)>,
-    points: Vec<(i32, i32)>,
+    /// Indices into `base` not yet visited.
+    points: Vec<u32>,
     trig: Vec<f32>,
+    /// ρ bin of every base point at every angle (`index · numangle + n`), computed once per image
+    /// and resolution: the 64 runs of the paper share them. 2 bytes per point and angle.
+    rtab: Vec<u16>,
+    rtab_key: Option<(usize, usize, u32, u32)>,
 }
 
 /// Fixed-point shift of the line walk (16.16).
@@ -145,6 +151,7 @@ impl Hough {
         }
         self.mask.clear();
         self.mask.resize(width * height, 0);
+        self.rtab_key = None;
         sets.iter()
             .map(|p| self.run_prepared(width, height, p))
             .collect()
@@ -179,21 +186,34 @@ impl Hough {
             self.trig.push((a.sin() * f64::from(irho)) as f32);
         }
         self.points.clear();
-        self.points.extend_from_slice(&self.base);
-        for &(x, y) in &self.base {
-            self.mask[y as usize * width + x as usize] = 1;
+        self.points.extend(0..self.base.len() as u32);
+        for (k, &(x, y)) in self.base.iter().enumerate() {
+            self.mask[y as usize * width + x as usize] = k as u32 + 1;
         }
         let half = ((numrho - 1) / 2) as i32;
+        let key = (numangle, numrho, rho.to_bits(), theta.to_bits());
+        if self.rtab_key != Some(key) {
+            self.rtab.clear();
+            self.rtab.reserve(self.base.len() * numangle);
+            for &(x, y) in &self.base {
+                let (xf, yf) = (x as f32, y as f32);
+                for cs in self.trig.chunks_exact(2) {
+                    let r = cv_round(xf * cs[0] + yf * cs[1]) + half;
+                    self.rtab.push(r.clamp(0, numrho as i32 - 1) as u16);
+                }
+            }
+            self.rtab_key = Some(key);
+        }
         // Every vote and unvote is at a foreground pixel, so within the bounding box of the
         // points; ρ is linear in (x, y), so its extremes per angle are at the box corners.
         let (mut bx0, mut by0, mut bx1, mut by1) = (i32::MAX, i32::MAX, i32::MIN, i32::MIN);
-        for &(x, y) in &self.points {
+        for &(x, y) in &self.base {
             bx0 = bx0.min(x);
             by0 = by0.min(y);
             bx1 = bx1.max(x);
             by1 = by1.max(y);
         }
-        if !self.points.is_empty() {
+        if !self.base.is_empty() {
             for n in 0..numangle {
                 let (c, s) = (self.trig[2 * n], self.trig[2 * n + 1]);
                 let rs = [(bx0, by0), (bx0, by1), (bx1, by0), (bx1, by1)]
@@ -207,7 +227,8 @@ impl Hough {
         let mut count = self.points.len();
         while count > 0 {
             let idx = rng.uniform(0, count as i32) as usize;
-            let (j, i) = self.points[idx];
+            let pk = self.points[idx] as usize;
+            let (j, i) = self.base[pk];
             self.points[idx] = self.points[count - 1];
             count -= 1;
             if self.mask[(i * w + j) as usize] == 0 {
@@ -216,15 +237,13 @@ impl Hough {
             // Vote, tracking the best bin.
             let mut max_val = p.threshold - 1;
             let mut max_n = 0usize;
-            let (jf, if_) = (j as f32, i as f32);
-            for (n, (cs, row)) in self
-                .trig
-                .chunks_exact(2)
+            let rbins = &self.rtab[pk * numangle..(pk + 1) * numangle];
+            for (n, (&r, row)) in rbins
+                .iter()
                 .zip(self.accum.chunks_exact_mut(numrho))
                 .enumerate()
             {
-                let r = cv_round(jf * cs[0] + if_ * cs[1]) + half;
-                let cell = &mut row[r as usize];
+                let cell = &mut row[usize::from(r)];
                 *cell += 1;
                 if max_val < *cell {
                     max_val = *cell;
@@ -295,14 +314,10 @@ impl Hough {
                     let m = (i1 * w + j1) as usize;
                     if self.mask[m] != 0 {
                         if good {
-                            let (jf, if_) = (j1 as f32, i1 as f32);
-                            for (cs, row) in self
-                                .trig
-                                .chunks_exact(2)
-                                .zip(self.accum.chunks_exact_mut(numrho))
-                            {
-                                let r = cv_round(jf * cs[0] + if_ * cs[1]) + half;
-                                row[r as usize] -= 1;
+                            let q = self.mask[m] as usize - 1;
+                            let rbins = &self.rtab[q * numangle..(q + 1) * numangle];
+                            for (&r, row) in rbins.iter().zip(self.accum.chunks_exact_mut(numrho)) {
+                                row[usize::from(r)] -= 1;
                             }
                         }
                         self.mask[m] = 0;

@@ -45,9 +45,10 @@ pub struct PaperParams {
     pub rule: SymmetryRule,
     /// Refuse a pose whose fourth point reprojects farther than this, px (the paper keeps any).
     pub max_selection_error_px: f64,
-    /// Give up when the thinned edge image has more pixels than this: PPHT's cost grows with
-    /// them (each votes in 360 bins, 64 times), and a frame that busy (noise, texture) holds no
-    /// slim beams the paper's pipeline could find. Not in the paper; a guard against minutes
+    /// Give up when the thinned edge image has more pixels than this: PPHT's cost and memory
+    /// grow with them (each votes in 360 bins, 64 times; its bins are tabled at 720 bytes), and a
+    /// frame that busy (noise, texture) holds no slim beams the paper's pipeline could find (four
+    /// beams across a full-HD frame thin to under 10 000 pixels). Not in the paper; a guard against minutes
     /// spent on a noise frame.
     pub max_skeleton_pixels: usize,
     /// Give up when more than this fraction of the frame is edge after the close: slim beams
@@ -68,7 +69,7 @@ impl Default for PaperParams {
             cluster: ClusterParams::default(),
             rule: SymmetryRule::default(),
             max_selection_error_px: 50.0,
-            max_skeleton_pixels: 150_000,
+            max_skeleton_pixels: 60_000,
             max_edge_fraction: 0.10,
         }
     }
