@@ -593,3 +593,59 @@ fn distorted_camera_bends_the_beam() {
     );
     assert!(worst < 0.1, "worst ridge offset {worst} px");
 }
+
+/// Robustness: random poses (including patterns straddling or behind the camera, hulls around
+/// the camera) and a distorted camera always give finite, non-negative radiance and never panic.
+#[test]
+fn random_scenes_render_finite() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(11);
+    let mut u = move || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+    let d = shoal_math::Distortion::from_array([-0.1, 0.01, 0.001, -0.001, 0.0]);
+    let cams = [
+        camera(96, 64, 120.0),
+        Camera::new(Intrinsics::centred(96, 64, 120.0), Some(d)).unwrap(),
+    ];
+    for i in 0..40 {
+        let pose = Pose::from_parts(
+            nalgebra::Translation3::new(2.0 * u(), 2.0 * u(), 3.0 * u() + 1.0),
+            rotation_from_euler(3.0 * u(), 3.0 * u(), 3.0 * u()),
+        );
+        let hull_pose = Pose::from_parts(
+            nalgebra::Translation3::new(u(), u(), 2.0 * u()),
+            rotation_from_euler(3.0 * u(), 3.0 * u(), 3.0 * u()),
+        );
+        let scene = Scene {
+            water: Water::coastal(),
+            patterns: vec![(Pattern::paper(0.11, 0.5).unwrap(), pose)],
+            hulls: vec![(Hull::remus100(), hull_pose)],
+        };
+        let cam = &cams[i % 2];
+        let img = render_radiance(&scene, cam, &SensorParams::default());
+        assert!(
+            img.data
+                .iter()
+                .flatten()
+                .all(|v| v.is_finite() && *v >= 0.0),
+            "scene {i}"
+        );
+        let rgb = render(&scene, cam, &SensorParams::default(), i as u64);
+        assert_eq!(rgb.dimensions(), (96, 64));
+    }
+    // A camera inside a hull sees only the hull.
+    let inside = Scene {
+        water: Water::pool(),
+        patterns: vec![(
+            Pattern::paper(0.11, 0.5).unwrap(),
+            Pose::translation(0.0, 0.0, 3.0),
+        )],
+        hulls: vec![(Hull::remus100(), Pose::identity())],
+    };
+    let img = render_radiance(&inside, &cams[0], &bare_sensor());
+    let first = img.total(0, 0);
+    assert!(
+        img.data
+            .iter()
+            .all(|p| (p.iter().sum::<f64>() - first).abs() < 0.05 * first)
+    );
+}
