@@ -81,6 +81,44 @@ fn turn_world_reports_a_turning_circle() {
     assert!(d > 2.7 && d < 100.0, "{d}");
 }
 
+/// The docking world: driven along the funnel axis the vehicle's nose reaches the cradle and
+/// stops there (captured); the same world with the vehicle 0.5 m east of the axis hits the rim.
+/// The outcome appears in the summary and in the CSV's `dock_dock` column.
+#[test]
+fn dock_world_captures_on_axis_and_hits_the_rim_off_axis() {
+    let world = root().join("worlds/validation/remus100_dock.toml");
+    let out = out_dir("dock");
+    let o = shoal(&world, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dock = &summary(&out)["vehicles"][0]["docking"]["dock"];
+    assert_eq!(dock["outcome"], "Captured", "{dock}");
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with(",dock_dock"));
+    assert!(csv.lines().last().unwrap().ends_with(",Captured"));
+    // Off axis: the same world in a temporary directory, its vehicle file named absolutely.
+    let vehicle = root().join("worlds/vehicles/remus100.toml");
+    let text = std::fs::read_to_string(&world)
+        .unwrap()
+        .replace(
+            "position = [-3.713, 0.0, 20.0]",
+            "position = [-3.713, 0.5, 20.0]",
+        )
+        .replace(
+            "\"../vehicles/remus100.toml\"",
+            &format!("{:?}", vehicle.display().to_string()),
+        );
+    let dir = out_dir("dock_off_world");
+    std::fs::create_dir_all(&dir).unwrap();
+    let off = dir.join("dock_off_axis.toml");
+    std::fs::write(&off, text).unwrap();
+    let out = out_dir("dock_off");
+    let o = shoal(&off, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dock = &summary(&out)["vehicles"][0]["docking"]["dock"];
+    assert_eq!(dock["outcome"], "RimHit", "{dock}");
+    assert_eq!(dock["touched_rim"], true);
+}
+
 /// Same world, same seed: the trajectory files are byte-identical.
 #[test]
 fn reruns_are_bit_identical() {

@@ -310,6 +310,13 @@ pub fn run(world: &World, out: &Path, progress: bool) -> anyhow::Result<Outcome>
         if let Some(d) = diameter {
             let _ = write!(report, ", turning diameter {d:.1} m");
         }
+        for (si, st) in world.stations.iter().enumerate() {
+            let status = dynamics.docking_status(*id, station_ids[si])?;
+            let _ = write!(report, ", {}: {:?}", st.name, status.outcome);
+            if let Some(t) = status.captured_at {
+                let _ = write!(report, " at {t:.2} s");
+            }
+        }
         report.push('\n');
         if let Some(goal) = &world.goal
             && let Some(target) = goal.steady_speed_mps
