@@ -8,7 +8,7 @@
 //! duration_s = 120.0
 //! physics_rate_hz = 100.0      # default 100
 //! substeps = 1                 # default 1
-//! seed = 1                     # default 0
+//! seed = 1                     # default 0 (recorded; open-loop runs draw no random numbers)
 //! record_interval_s = 0.1      # default 0.1
 //!
 //! [current]                    # optional; NED, m/s
