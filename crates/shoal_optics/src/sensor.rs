@@ -89,8 +89,8 @@ pub struct SensorParams {
     pub noise: bool,
     pub vignetting: Vignetting,
     /// Standard deviation of the Gaussian defocus PSF, pixels (0: sharp). The renderer folds it
-    /// into each beam's across-line profile (exact for straight beams); hull outlines are not
-    /// blurred. Below ~0.5 px a line narrower than a pixel is point-sampled and its summed
+    /// into each beam's across-line profile (exact for straight beams) and blurs each hull's image
+    /// over its own rectangle only, so the whole-frame cost stays zero. Below ~0.5 px a line narrower than a pixel is point-sampled and its summed
     /// brightness aliases with its sub-pixel position (±10 % at 0.4 px); the default 0.6 px keeps
     /// that below 0.2 %.
     pub defocus_sigma_px: f64,

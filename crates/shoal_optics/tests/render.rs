@@ -649,3 +649,53 @@ fn random_scenes_render_finite() {
             .all(|p| (p.iter().sum::<f64>() - first).abs() < 0.05 * first)
     );
 }
+
+/// The hull's outline is blurred by the defocus PSF (a pixel just outside the sharp outline is
+/// darkened), and a region of interest cutting the hull reproduces the full image.
+#[test]
+fn hull_outline_is_blurred_and_roi_consistent() {
+    let cam = camera(160, 120, 300.0);
+    let mut water = dark_water(0.15, 0.04, 0.92);
+    water.veiling.radiance_w_m2_sr = 1e-4;
+    let hull = Hull::new(0.665, 0.0955, 0.1).unwrap();
+    let scene = Scene {
+        water,
+        patterns: vec![],
+        hulls: vec![(hull, Pose::translation(0.0, 0.0, 4.0))],
+    };
+    let sharp = render_radiance(&scene, &cam, &bare_sensor());
+    let soft_sensor = SensorParams {
+        defocus_sigma_px: 1.5,
+        ..bare_sensor()
+    };
+    let soft = render_radiance(&scene, &cam, &soft_sensor);
+    // Column 80, walking down from the centre: find the last hull pixel of the sharp image.
+    let open = sharp.total(80, 2);
+    let edge = (60..120)
+        .find(|&y| (sharp.total(80, y) - open).abs() < 1e-12 * open)
+        .unwrap();
+    assert!(
+        sharp.total(80, edge - 1) < 0.95 * open,
+        "hull pixel above the edge"
+    );
+    assert!(
+        soft.total(80, edge) < 0.98 * open,
+        "blur darkens the first open-water pixel"
+    );
+    assert!(
+        soft.total(80, edge - 1) > sharp.total(80, edge - 1),
+        "and lightens the last hull pixel"
+    );
+    let roi = Roi {
+        x0: 70,
+        y0: edge - 4,
+        width: 30,
+        height: 9,
+    };
+    let part = render_radiance_roi(&scene, &cam, &soft_sensor, roi, &RenderOptions::default());
+    for y in 0..roi.height {
+        for x in 0..roi.width {
+            assert_eq!(part.get(x, y), soft.get(x + roi.x0, y + roi.y0));
+        }
+    }
+}

@@ -18,6 +18,10 @@
 //! Gaussian defocus PSF are folded into the across-beam width, `σ_e² = σ² + (l/f)²(1/12 + σ_b²)`:
 //! convolving a line's Gaussian profile with them is exact for a straight beam.
 //!
+//! Hulls (`crate::hull`) end the lines of sight that hit them (sharp, for the beams behind) and
+//! add their own image — hull radiance minus open water — blurred by the same PSF over the hull's
+//! pixel rectangle only.
+//!
 //! Cost scales with the pixels near beams: each beam is clipped to the view frustum (widened by
 //! its band) and to the length where `e^(−c s)` falls below `min_relative_power`, projected, and a
 //! band of `band_sigmas · σ_e` pixels around it is rasterised row by row; only those pixels (and
@@ -166,14 +170,36 @@ struct Context<'a> {
     /// `[beam][roi row]` → inclusive column interval (absolute), empty when `lo > hi`.
     beam_rows: Vec<Vec<(i32, i32)>>,
     hulls: Vec<PreparedHull>,
-    /// `[hull]` → absolute pixel rectangle `(x0, y0, x1, y1)` inclusive.
+    /// `[hull]` → absolute pixel rectangle `(x0, y0, x1, y1)` inclusive (within the image).
     hull_rects: Vec<(i32, i32, i32, i32)>,
+    /// `[hull]` → the hull's blurred image over its rectangle widened by the PSF.
+    hull_layers: Vec<HullLayer>,
     inv_f: f64,
     blur2: f64,
     /// Normalised x of each ROI column (used when the camera has no distortion).
     col_xn: Vec<f64>,
     veil_rgb: [f64; 3],
     veil_c: f64,
+}
+
+/// What a hull changes in the image — its radiance minus the open water's — over a pixel
+/// rectangle, blurred by the defocus PSF (its outline is then as soft as the beams).
+#[derive(Debug, Clone)]
+struct HullLayer {
+    /// Absolute inclusive rectangle `(x0, y0, x1, y1)`; empty when `x0 > x1`.
+    rect: (i32, i32, i32, i32),
+    delta: Vec<[f64; 3]>,
+}
+
+impl HullLayer {
+    fn at(&self, x: i32, y: i32) -> Option<[f64; 3]> {
+        let (x0, y0, x1, y1) = self.rect;
+        if x < x0 || x > x1 || y < y0 || y > y1 {
+            return None;
+        }
+        let w = (x1 - x0 + 1) as usize;
+        Some(self.delta[(y - y0) as usize * w + (x - x0) as usize])
+    }
 }
 
 /// One rendered row: background radiance and explicit spans.
@@ -247,6 +273,7 @@ impl<'a> Context<'a> {
             beam_rows: Vec::new(),
             hulls,
             hull_rects: Vec::new(),
+            hull_layers: Vec::new(),
             inv_f,
             blur2,
             col_xn: (roi.x0..roi.x0 + roi.width)
@@ -257,7 +284,95 @@ impl<'a> Context<'a> {
         };
         ctx.beam_rows = (0..ctx.beams.len()).map(|i| ctx.rasterise(i)).collect();
         ctx.hull_rects = ctx.hulls.iter().map(|h| ctx.hull_rect(h)).collect();
+        ctx.hull_layers = (0..ctx.hulls.len())
+            .map(|k| ctx.hull_layer(&scene.water, k, sensor.defocus_sigma_px))
+            .collect();
         ctx
+    }
+
+    /// The blurred image of hull `k` (see [`HullLayer`]). Computed over the image, not the ROI,
+    /// so that a region of interest sees the same blurred outline.
+    fn hull_layer(&self, water: &Water, k: usize, sigma_b: f64) -> HullLayer {
+        let r = if sigma_b > 0.0 {
+            (3.0 * sigma_b).ceil() as i32
+        } else {
+            0
+        };
+        let (w, h) = (self.camera.width() as i32, self.camera.height() as i32);
+        let s = self.hull_rects[k];
+        if s.0 > s.2 || s.1 > s.3 {
+            return HullLayer {
+                rect: (1, 1, 0, 0),
+                delta: Vec::new(),
+            };
+        }
+        let rect = (
+            (s.0 - r).max(0),
+            (s.1 - r).max(0),
+            (s.2 + r).min(w - 1),
+            (s.3 + r).min(h - 1),
+        );
+        let lw = (rect.2 - rect.0 + 1) as usize;
+        let lh = (rect.3 - rect.1 + 1) as usize;
+        let mut delta: Vec<[f64; 3]> = (rect.1..=rect.3)
+            .into_par_iter()
+            .flat_map_iter(|y| {
+                let bg = self.background(water, y as u32);
+                (rect.0..=rect.2).map(move |x| {
+                    let Some(v) = self.ray(x as u32, y as u32) else {
+                        return [0.0; 3];
+                    };
+                    match self.hull_hit(&v, x, y) {
+                        Some((t, albedo, idx)) if idx == k => {
+                            let tr = (-self.veil_c * t).exp();
+                            let l = water.veiling.radiance_along(v.y) * (albedo * tr + (1.0 - tr));
+                            [0, 1, 2].map(|c| self.veil_rgb[c] * l - bg[c])
+                        }
+                        _ => [0.0; 3],
+                    }
+                })
+            })
+            .collect();
+        if r > 0 {
+            let kernel: Vec<f64> = (-r..=r)
+                .map(|i| (-0.5 * (f64::from(i) / sigma_b).powi(2)).exp())
+                .collect();
+            let norm: f64 = kernel.iter().sum();
+            let kernel: Vec<f64> = kernel.iter().map(|v| v / norm).collect();
+            let ru = r as usize;
+            let mut tmp = vec![[0.0; 3]; lw * lh];
+            for y in 0..lh {
+                for x in 0..lw {
+                    let mut acc = [0.0; 3];
+                    for (t, kv) in kernel.iter().enumerate() {
+                        let xx = x + t;
+                        if xx >= ru && xx - ru < lw {
+                            let p = delta[y * lw + xx - ru];
+                            for c in 0..3 {
+                                acc[c] += kv * p[c];
+                            }
+                        }
+                    }
+                    tmp[y * lw + x] = acc;
+                }
+            }
+            for y in 0..lh {
+                for x in 0..lw {
+                    let mut acc = [0.0; 3];
+                    for (t, kv) in kernel.iter().enumerate() {
+                        let yy = y + t;
+                        if yy >= ru && yy - ru < lh {
+                            let p = tmp[(yy - ru) * lw + x];
+                            for c in 0..3 {
+                                acc[c] += kv * p[c];
+                            }
+                        }
+                    }
+                    delta[y * lw + x] = acc;
+                }
+            }
+        }
+        HullLayer { rect, delta }
     }
 
     /// Normalised-coordinate bounds of the ROI, padded.
@@ -457,7 +572,7 @@ impl<'a> Context<'a> {
 
     /// Pixel rectangle covering a hull (whole ROI when the camera is near or inside it).
     fn hull_rect(&self, h: &PreparedHull) -> (i32, i32, i32, i32) {
-        let roi = self.roi;
+        let roi = Roi::full(self.camera);
         let full = (
             roi.x0 as i32,
             roi.y0 as i32,
@@ -507,7 +622,11 @@ impl<'a> Context<'a> {
     fn ray(&self, x: u32, y: u32) -> Option<Vector3<f64>> {
         if self.camera.distortion.is_none() {
             let k = self.camera.intrinsics;
-            let xn = self.col_xn[(x - self.roi.x0) as usize];
+            let xn = x
+                .checked_sub(self.roi.x0)
+                .and_then(|i| self.col_xn.get(i as usize))
+                .copied()
+                .unwrap_or_else(|| (f64::from(x) - k.cx) / k.fx);
             let yn = (f64::from(y) - k.cy) / k.fy;
             return Some(Vector3::new(xn, yn, 1.0).normalize());
         }
@@ -527,18 +646,18 @@ impl<'a> Context<'a> {
     }
 
     /// Distance to the first hull along a ray, if any.
-    fn hull_hit(&self, v: &Vector3<f64>, x: i32, y: i32) -> Option<(f64, f64)> {
-        let mut best: Option<(f64, f64)> = None;
-        for (h, rect) in self.hulls.iter().zip(&self.hull_rects) {
+    fn hull_hit(&self, v: &Vector3<f64>, x: i32, y: i32) -> Option<(f64, f64, usize)> {
+        let mut best: Option<(f64, f64, usize)> = None;
+        for (idx, (h, rect)) in self.hulls.iter().zip(&self.hull_rects).enumerate() {
             if x < rect.0 || x > rect.2 || y < rect.1 || y > rect.3 {
                 continue;
             }
             let o = h.hull_from_camera * Point3::origin();
             let d = h.hull_from_camera.rotation * v;
             if let Some(t) = h.hull.intersect(&o, &d)
-                && best.is_none_or(|(bt, _)| t < bt)
+                && best.is_none_or(|(bt, _, _)| t < bt)
             {
-                best = Some((t, h.hull.albedo));
+                best = Some((t, h.hull.albedo, idx));
             }
         }
         best
@@ -556,9 +675,15 @@ impl<'a> Context<'a> {
                 iv.push(r);
             }
         }
-        for rect in &self.hull_rects {
-            if yi >= rect.1 && yi <= rect.3 && rect.0 <= rect.2 {
-                iv.push((rect.0, rect.2));
+        let (c0, c1) = (
+            self.roi.x0 as i32,
+            (self.roi.x0 + self.roi.width) as i32 - 1,
+        );
+        for layer in &self.hull_layers {
+            let rect = layer.rect;
+            let (a, b) = (rect.0.max(c0), rect.2.min(c1));
+            if yi >= rect.1 && yi <= rect.3 && a <= b {
+                iv.push((a, b));
             }
         }
         iv.sort_unstable();
@@ -573,7 +698,7 @@ impl<'a> Context<'a> {
         let mut values = Vec::with_capacity(n);
         for &(a, b) in &spans {
             for x in a..=b {
-                values.push(self.pixel(water, x, y, ri, background));
+                values.push(self.pixel(x, y, ri, background));
             }
         }
         Row {
@@ -583,21 +708,25 @@ impl<'a> Context<'a> {
         }
     }
 
-    fn pixel(&self, water: &Water, x: u32, y: u32, ri: usize, background: [f64; 3]) -> [f64; 3] {
+    fn pixel(&self, x: u32, y: u32, ri: usize, background: [f64; 3]) -> [f64; 3] {
         let Some(v) = self.ray(x, y) else {
             return background;
         };
         let (xi, yi) = (x as i32, y as i32);
         let mut out = background;
         let mut l_max = f64::INFINITY;
-        if !self.hulls.is_empty()
-            && let Some((t, albedo)) = self.hull_hit(&v, xi, yi)
-        {
-            l_max = t;
-            let tr = (-self.veil_c * t).exp();
-            let l_inf = water.veiling.radiance_along(v.y);
-            let l = l_inf * (albedo * tr + (1.0 - tr));
-            out = self.veil_rgb.map(|c| c * l);
+        if !self.hulls.is_empty() {
+            // Beams end at the (sharp) hull surface; the hull's own image is its blurred layer.
+            if let Some((t, _, _)) = self.hull_hit(&v, xi, yi) {
+                l_max = t;
+            }
+            for layer in &self.hull_layers {
+                if let Some(d) = layer.at(xi, yi) {
+                    for c in 0..3 {
+                        out[c] += d[c];
+                    }
+                }
+            }
         }
         for (beam, rows) in self.beams.iter().zip(&self.beam_rows) {
             let r = rows[ri];
