@@ -9,7 +9,7 @@
 //! direct loop that skips all-black bands of rows (5–10× faster on beam images; tested equal).
 
 use image::GrayImage;
-use imageproc::contrast::{ThresholdType, otsu_level, threshold};
+use imageproc::contrast::otsu_level;
 use imageproc::distance_transform::Norm;
 
 /// Sobel gradient magnitude (Eq. 5), saturated to 0..255.
@@ -48,7 +48,11 @@ pub fn sobel_magnitude(grey: &GrayImage) -> GrayImage {
 #[must_use]
 pub fn otsu_binarise(image: &GrayImage) -> (GrayImage, u8) {
     let level = otsu_level(image);
-    (threshold(image, level, ThresholdType::Binary), level)
+    let mut out = image.clone();
+    for v in out.iter_mut() {
+        *v = if *v > level { 255 } else { 0 };
+    }
+    (out, level)
 }
 
 /// Morphological close (dilate then erode) with a square of half-width `radius` px.

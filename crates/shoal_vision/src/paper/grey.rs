@@ -19,9 +19,11 @@ pub fn grey_weights(target: &Target) -> [f64; 3] {
 pub fn to_grey(image: &RgbImage, weights: [f64; 3]) -> GrayImage {
     let [a, b, c] = weights;
     let mut out = GrayImage::new(image.width(), image.height());
-    for (o, p) in out.pixels_mut().zip(image.pixels()) {
+    let dst: &mut [u8] = &mut out;
+    for (o, p) in dst.iter_mut().zip(image.as_raw().chunks_exact(3)) {
         let v = a * f64::from(p[0]) + b * f64::from(p[1]) + c * f64::from(p[2]);
-        o[0] = v.round().clamp(0.0, 255.0) as u8;
+        // Round half up after clamping: `round()` is a libm call on baseline x86-64.
+        *o = (v.clamp(0.0, 255.0) + 0.5) as u8;
     }
     out
 }
