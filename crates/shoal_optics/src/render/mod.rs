@@ -158,6 +158,9 @@ impl PreparedBeam {
 struct PreparedHull {
     hull: Hull,
     hull_from_camera: Pose,
+    /// The camera centre in the hull frame, and the rotation `hull_from_camera` as a matrix.
+    camera_in_hull: Point3<f64>,
+    rotation: nalgebra::Matrix3<f64>,
     centre: Vector3<f64>,
 }
 
@@ -253,10 +256,15 @@ impl<'a> Context<'a> {
         let hulls: Vec<PreparedHull> = scene
             .hulls
             .iter()
-            .map(|(hull, camera_from_hull)| PreparedHull {
-                hull: *hull,
-                hull_from_camera: camera_from_hull.inverse(),
-                centre: camera_from_hull.translation.vector,
+            .map(|(hull, camera_from_hull)| {
+                let hull_from_camera = camera_from_hull.inverse();
+                PreparedHull {
+                    hull: *hull,
+                    hull_from_camera,
+                    camera_in_hull: hull_from_camera * Point3::origin(),
+                    rotation: hull_from_camera.rotation.to_rotation_matrix().into_inner(),
+                    centre: camera_from_hull.translation.vector,
+                }
             })
             .collect();
         let veil = scene.water.veiling;
@@ -652,9 +660,8 @@ impl<'a> Context<'a> {
             if x < rect.0 || x > rect.2 || y < rect.1 || y > rect.3 {
                 continue;
             }
-            let o = h.hull_from_camera * Point3::origin();
-            let d = h.hull_from_camera.rotation * v;
-            if let Some(t) = h.hull.intersect(&o, &d)
+            let d = h.rotation * v;
+            if let Some(t) = h.hull.intersect(&h.camera_in_hull, &d)
                 && best.is_none_or(|(bt, _, _)| t < bt)
             {
                 best = Some((t, h.hull.albedo, idx));
@@ -709,25 +716,32 @@ impl<'a> Context<'a> {
     }
 
     fn pixel(&self, x: u32, y: u32, ri: usize, background: [f64; 3]) -> [f64; 3] {
-        let Some(v) = self.ray(x, y) else {
-            return background;
-        };
         let (xi, yi) = (x as i32, y as i32);
         let mut out = background;
-        let mut l_max = f64::INFINITY;
-        if !self.hulls.is_empty() {
-            // Beams end at the (sharp) hull surface; the hull's own image is its blurred layer.
-            if let Some((t, _, _)) = self.hull_hit(&v, xi, yi) {
-                l_max = t;
-            }
-            for layer in &self.hull_layers {
-                if let Some(d) = layer.at(xi, yi) {
-                    for c in 0..3 {
-                        out[c] += d[c];
-                    }
+        // The hulls' own (blurred) image.
+        for layer in &self.hull_layers {
+            if let Some(d) = layer.at(xi, yi) {
+                for c in 0..3 {
+                    out[c] += d[c];
                 }
             }
         }
+        let covered = self
+            .beam_rows
+            .iter()
+            .any(|rows| xi >= rows[ri].0 && xi <= rows[ri].1);
+        if !covered {
+            return out;
+        }
+        let Some(v) = self.ray(x, y) else {
+            return out;
+        };
+        // Beams end at the (sharp) hull surface.
+        let l_max = if self.hulls.is_empty() {
+            f64::INFINITY
+        } else {
+            self.hull_hit(&v, xi, yi).map_or(f64::INFINITY, |h| h.0)
+        };
         for (beam, rows) in self.beams.iter().zip(&self.beam_rows) {
             let r = rows[ri];
             if xi < r.0 || xi > r.1 {
