@@ -55,10 +55,57 @@ pub fn otsu_binarise(image: &GrayImage) -> (GrayImage, u8) {
     (out, level)
 }
 
-/// Morphological close (dilate then erode) with a square of half-width `radius` px.
+/// Morphological close (dilate then erode) with a square of half-width `radius` px; pixels
+/// outside the image are ignored. Radius 1 (the paper pipeline's 3×3) runs as separable 3-tap
+/// max/min filters; other radii use imageproc's `close` (`Norm::LInf`). Both give the same result
+/// (tested).
 #[must_use]
 pub fn close(binary: &GrayImage, radius: u8) -> GrayImage {
-    imageproc::morphology::close(binary, Norm::LInf, radius)
+    if radius != 1 {
+        return imageproc::morphology::close(binary, Norm::LInf, radius);
+    }
+    let (w, h) = (binary.width() as usize, binary.height() as usize);
+    let dilated = filter3(binary.as_raw(), w, h, u8::max);
+    let closed = filter3(&dilated, w, h, u8::min);
+    GrayImage::from_raw(binary.width(), binary.height(), closed)
+        .unwrap_or_else(|| GrayImage::new(binary.width(), binary.height()))
+}
+
+/// 3×3 separable max or min filter over the in-image neighbours.
+fn filter3(src: &[u8], w: usize, h: usize, op: fn(u8, u8) -> u8) -> Vec<u8> {
+    let mut tmp = vec![0u8; w * h];
+    for (srow, trow) in src
+        .chunks_exact(w.max(1))
+        .zip(tmp.chunks_exact_mut(w.max(1)))
+        .take(h)
+    {
+        for x in 0..w {
+            let mut v = srow[x];
+            if x > 0 {
+                v = op(v, srow[x - 1]);
+            }
+            if x + 1 < w {
+                v = op(v, srow[x + 1]);
+            }
+            trow[x] = v;
+        }
+    }
+    let mut out = vec![0u8; w * h];
+    for y in 0..h {
+        let row = &mut out[y * w..(y + 1) * w];
+        row.copy_from_slice(&tmp[y * w..(y + 1) * w]);
+        if y > 0 {
+            for (o, &a) in row.iter_mut().zip(&tmp[(y - 1) * w..y * w]) {
+                *o = op(*o, a);
+            }
+        }
+        if y + 1 < h {
+            for (o, &a) in row.iter_mut().zip(&tmp[(y + 1) * w..(y + 2) * w]) {
+                *o = op(*o, a);
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -92,6 +139,24 @@ mod tests {
         for (a, b) in ours.pixels().zip(theirs.pixels()) {
             assert_eq!(a[0], b[0].min(255) as u8);
         }
+    }
+
+    /// The separable 3×3 close equals imageproc's, borders included.
+    #[test]
+    fn close_matches_imageproc() {
+        let mut g = GrayImage::new(41, 29);
+        let mut s: u32 = 99;
+        for p in g.pixels_mut() {
+            s = s.wrapping_mul(1_103_515_245).wrapping_add(12345);
+            p[0] = if (s >> 16) % 7 < 3 { 255 } else { 0 };
+        }
+        for x in 0..41 {
+            g.put_pixel(x, 0, Luma([255]));
+        }
+        let ours = close(&g, 1);
+        let theirs = imageproc::morphology::close(&g, Norm::LInf, 1);
+        assert_eq!(ours, theirs);
+        assert_eq!(close(&GrayImage::new(0, 0), 1).width(), 0);
     }
 
     #[test]
