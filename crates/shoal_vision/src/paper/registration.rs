@@ -373,6 +373,42 @@ mod tests {
         }
     }
 
+    /// Every one of the 24 orders in which a detector could list the four beams (so both
+    /// directions of the crossing cycle, i.e. the reflections of the dihedral group, occur):
+    /// the labels come back right every time.
+    #[test]
+    fn every_line_order_is_registered() {
+        let p = PatternGeometry::paper(0.11, 30f64.to_radians()).unwrap();
+        let wl = p.wing_lights(CrossingTolerance::default());
+        let pc = pattern_cycle(&wl, 4).unwrap();
+        let truth = Pose::from_parts(
+            Translation3::new(0.2, -0.1, 9.0),
+            UnitQuaternion::from_euler_angles(0.1, 0.5, 0.05),
+        );
+        let lines = beam_lines(&p, &truth);
+        let mut order: Vec<usize> = (0..4).collect();
+        let mut seen = 0;
+        permute(&mut order, 0, &mut |perm| {
+            let shuffled = [
+                lines[perm[0]],
+                lines[perm[1]],
+                lines[perm[2]],
+                lines[perm[3]],
+            ];
+            let found = omit_fake(&shuffled).unwrap();
+            let r = register(
+                &cam(),
+                &cycle_hypotheses(&found, &pc, &wl),
+                SymmetryRule::default(),
+            )
+            .unwrap();
+            assert_eq!(r.hypothesis.laser_of_line, perm.to_vec(), "order {perm:?}");
+            assert!(r.candidate.pose.rotation.angle_to(&truth.rotation) < 1e-7);
+            seen += 1;
+        });
+        assert_eq!(seen, 24);
+    }
+
     /// A general four-beam pattern whose six pairs all cross (no symmetry): the 24-permutation
     /// search labels every line.
     #[test]
