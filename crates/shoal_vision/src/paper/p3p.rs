@@ -1,12 +1,16 @@
-//! Perspective-three-point by Lambda Twist (Persson & Nordberg, ECCV 2018), with the corrections
-//! published since (the sign of the first trace term in the eigen-decomposition of a rank-2
-//! symmetric matrix, and the order of the two middle coefficients of the cubic `det(D1 + γ D2)`,
-//! as noted in the authors' and Larsson's later code), and the paper's rule for choosing among its
-//! up to four solutions: the solution that reprojects the fourth point closest wins (VIOVG,
-//! Optica 2022, p. 2: "another point pair is used for the selection of the most reasonable
-//! solution from four candidate solutions, which has the smallest reprojection error").
+//! Perspective-three-point by Lambda Twist (Persson & Nordberg, ECCV 2018), and the paper's rule
+//! for choosing among its up to four solutions: the solution that reprojects the fourth point
+//! closest wins (VIOVG, Optica 2022, p. 2: "another point pair is used for the selection of the
+//! most reasonable solution from four candidate solutions, which has the smallest reprojection
+//! error").
 //!
-//! Hand-written here (no maintained Rust crate offers it with these corrections); derived in our own
+//! The corrections found since the paper was printed (a missing sign in the trace term of its
+//! rank-2 eigen-decomposition, and the two middle coefficients of the cubic `det(D1 + γ D2)`
+//! swapped) cannot bite here: the cubic's coefficients are computed from the adjugates of D1 and
+//! D2 (`det(A + γB) = det A + γ tr(adj(A) B) + γ² tr(adj(B) A) + γ³ det B`), and the
+//! eigen-decomposition of D0 by nalgebra's symmetric solver rather than the printed closed form.
+//!
+//! Hand-written (no maintained Rust crate offers Lambda Twist); derived in our own
 //! words from the paper:
 //! the unknown depths λ_i along unit bearings y_i satisfy
 //! `|λ_i y_i − λ_j y_j|² = a_ij = |x_i − x_j|²`, three quadrics in Λ = (λ1, λ2, λ3). Two
