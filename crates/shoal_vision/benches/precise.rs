@@ -44,6 +44,30 @@ fn realistic_scene() -> Scene {
     }
 }
 
+/// CPU time of this thread so far (Linux `/proc/thread-self/schedstat`, first field, ns): on a
+/// machine shared with other jobs, wall time overstates the estimator's own cost.
+fn thread_cpu() -> Option<std::time::Duration> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(std::time::Duration::from_nanos(ns))
+}
+
+/// Benchmark `f` by thread CPU time (falls back to wall time off Linux).
+fn cpu_bench(c: &mut Criterion, name: &str, mut f: impl FnMut()) {
+    c.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let (c0, w0) = (thread_cpu(), std::time::Instant::now());
+            for _ in 0..iters {
+                f();
+            }
+            match (c0, thread_cpu()) {
+                (Some(a), Some(b)) => b.saturating_sub(a),
+                _ => w0.elapsed(),
+            }
+        });
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let camera = paper_camera();
     let lights = paper_lights(30.0, paper_pose(10.0, 30.0), 450.0);
@@ -59,6 +83,13 @@ fn bench(c: &mut Criterion) {
     assert!(estimate(&real, &target, Mode::Default).is_ok());
     c.bench_function("default mode, realistic frame 1080p", |b| {
         b.iter(|| estimate(std::hint::black_box(&real), &target, Mode::Default));
+    });
+    let paper_target = Target::new(camera, lights.pattern.clone(), 450.0);
+    cpu_bench(c, "default mode, paper frame 1080p, CPU time", || {
+        let _ = estimate(std::hint::black_box(&paper), &paper_target, Mode::Default);
+    });
+    cpu_bench(c, "default mode, realistic frame 1080p, CPU time", || {
+        let _ = estimate(std::hint::black_box(&real), &target, Mode::Default);
     });
     c.bench_function("paper mode, paper frame 1080p", |b| {
         b.iter(|| estimate(std::hint::black_box(&paper), &target, Mode::Paper));

@@ -125,9 +125,9 @@ pub fn pixel_noise_sigma(image: &RgbImage, matched: &Matched) -> f32 {
     }
     let raw = image.as_raw();
     let stride = w as usize * 3;
-    let step_y = (h as usize / 96).max(1);
-    let step_x = (w as usize / 192).max(1);
-    let mut diffs = Vec::with_capacity(96 * 192 + 16);
+    let step_y = (h as usize / 64).max(1);
+    let step_x = (w as usize / 128).max(1);
+    let mut diffs = Vec::with_capacity(64 * 128 + 16);
     for y in (0..h as usize).step_by(step_y) {
         for x in (0..w as usize - 2).step_by(step_x) {
             let p = y * stride + x * 3;
@@ -277,7 +277,7 @@ pub fn detect(image: &RgbImage, matched: &Matched, params: &CoarseParams) -> Coa
     let mut along: Vec<f32> = blocks
         .iter()
         .zip(&bg)
-        .step_by(5)
+        .step_by(7)
         .map(|(b, g)| matched.along([b[0] - g[0], b[1] - g[1], b[2] - g[2]]).abs())
         .collect();
     let block_sigma = (median_in_place(&mut along) / 0.6745).max(0.05);
