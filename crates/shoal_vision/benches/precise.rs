@@ -91,6 +91,32 @@ fn bench(c: &mut Criterion) {
     cpu_bench(c, "default mode, realistic frame 1080p, CPU time", || {
         let _ = estimate(std::hint::black_box(&real), &target, Mode::Default);
     });
+    // Stages on the realistic frame, CPU time.
+    let params = shoal_vision::precise::PreciseParams::default();
+    let matched = shoal_vision::precise::colour::Matched::new(
+        target.spectral.grey_weights(450.0),
+        true,
+        params.max_off_ratio,
+    );
+    let co = shoal_vision::precise::coarse::detect(&real, &matched, &params.coarse);
+    eprintln!(
+        "realistic frame: {} candidate blocks, {} coarse lines",
+        co.candidates,
+        co.lines.len()
+    );
+    cpu_bench(c, "stage: grey test, realistic", || {
+        let _ = shoal_vision::precise::colour::is_grey(std::hint::black_box(&real));
+    });
+    cpu_bench(c, "stage: coarse, realistic", || {
+        let _ = shoal_vision::precise::coarse::detect(
+            std::hint::black_box(&real),
+            &matched,
+            &params.coarse,
+        );
+    });
+    cpu_bench(c, "stage: detect (coarse + ridge), realistic", || {
+        let _ = shoal_vision::precise::detect(std::hint::black_box(&real), &target, &params);
+    });
     c.bench_function("paper mode, paper frame 1080p", |b| {
         b.iter(|| estimate(std::hint::black_box(&paper), &target, Mode::Paper));
     });

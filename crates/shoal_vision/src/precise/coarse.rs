@@ -189,18 +189,21 @@ fn decimate(image: &RgbImage, s: u32) -> (usize, usize, Vec<[f32; 3]>) {
     (dw, dh, mean)
 }
 
-/// Smooth background per channel: tile medians, bilinearly interpolated at block centres.
+/// Smooth background per channel: tile medians, bilinearly interpolated at block centres. The
+/// median of a tile is taken over every other block of every other row (a quarter of them): a
+/// beam covers only a few columns of a tile, so the median stays robust, at a quarter of the cost.
 fn background(dw: usize, dh: usize, blocks: &[[f32; 3]], tile: usize) -> Vec<[f32; 3]> {
     let tile = tile.max(1);
     let (tw, th) = (dw.div_ceil(tile), dh.div_ceil(tile));
     let mut medians = vec![[0f32; 3]; tw * th];
+    let step = if tile >= 4 { 2 } else { 1 };
     let mut buf = Vec::with_capacity(tile * tile);
     for ty in 0..th {
         for tx in 0..tw {
             for c in 0..3 {
                 buf.clear();
-                for y in ty * tile..((ty + 1) * tile).min(dh) {
-                    for x in tx * tile..((tx + 1) * tile).min(dw) {
+                for y in (ty * tile..((ty + 1) * tile).min(dh)).step_by(step) {
+                    for x in (tx * tile..((tx + 1) * tile).min(dw)).step_by(step) {
                         buf.push(blocks[y * dw + x][c]);
                     }
                 }
@@ -208,24 +211,24 @@ fn background(dw: usize, dh: usize, blocks: &[[f32; 3]], tile: usize) -> Vec<[f3
             }
         }
     }
-    let mut out = vec![[0f32; 3]; dw * dh];
     let half = tile as f32 / 2.0;
+    let weights = |i: usize, n: usize| {
+        let f = ((i as f32 + 0.5 - half) / tile as f32).clamp(0.0, (n - 1) as f32);
+        let i0 = f.floor() as usize;
+        (i0, (i0 + 1).min(n - 1), f - i0 as f32)
+    };
+    let xw: Vec<(usize, usize, f32)> = (0..dw).map(|x| weights(x, tw)).collect();
+    let mut out = vec![[0f32; 3]; dw * dh];
     for y in 0..dh {
-        let fy = ((y as f32 + 0.5 - half) / tile as f32).clamp(0.0, (th - 1) as f32);
-        let y0 = fy.floor() as usize;
-        let y1 = (y0 + 1).min(th - 1);
-        let wy = fy - y0 as f32;
-        for x in 0..dw {
-            let fx = ((x as f32 + 0.5 - half) / tile as f32).clamp(0.0, (tw - 1) as f32);
-            let x0 = fx.floor() as usize;
-            let x1 = (x0 + 1).min(tw - 1);
-            let wx = fx - x0 as f32;
-            let m = |xx: usize, yy: usize| medians[yy * tw + xx];
-            let (a, b, c, d) = (m(x0, y0), m(x1, y0), m(x0, y1), m(x1, y1));
-            let cell = &mut out[y * dw + x];
+        let (y0, y1, wy) = weights(y, th);
+        let (r0, r1) = (
+            &medians[y0 * tw..(y0 + 1) * tw],
+            &medians[y1 * tw..(y1 + 1) * tw],
+        );
+        for (cell, &(x0, x1, wx)) in out[y * dw..(y + 1) * dw].iter_mut().zip(&xw) {
             for k in 0..3 {
-                let top = a[k] * (1.0 - wx) + b[k] * wx;
-                let bottom = c[k] * (1.0 - wx) + d[k] * wx;
+                let top = r0[x0][k] * (1.0 - wx) + r0[x1][k] * wx;
+                let bottom = r1[x0][k] * (1.0 - wx) + r1[x1][k] * wx;
                 cell[k] = top * (1.0 - wy) + bottom * wy;
             }
         }
