@@ -1,6 +1,7 @@
 //! `shoal run WORLD --out DIR`: run a world file and write `DIR/trajectory.csv` and
 //! `DIR/summary.json` (design.md, "Contract: what a run writes"). Worlds without a controller run
-//! their vehicles open loop with the commands they state (see `run_openloop`).
+//! their vehicles open loop with the commands they state (see `run_openloop`); worlds where a
+//! vehicle has a `role` run closed loop through `shoal_sim` (see `run_closedloop`).
 //!
 //! Exit codes: 0 the run finished and met its goal (or has none); 1 it diverged or missed its
 //! goal (the files are still written, `success` is false and `reason` says why); 2 the world or
@@ -13,6 +14,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 
 // main.rs declares only the cmd_* modules; the run's engine lives next to this file.
+#[path = "run_closedloop.rs"]
+mod run_closedloop;
 #[path = "run_openloop.rs"]
 mod run_openloop;
 
@@ -31,12 +34,18 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let progress = std::io::stderr().is_terminal();
-    let outcome = run_openloop::run(&world, &args.out, progress)?;
-    println!("{}", outcome.report);
-    if let Some(err) = &outcome.error {
+    let (success, report, error) = if world.closed_loop() {
+        let o = run_closedloop::run(&world, &args.out, progress)?;
+        (o.success, o.report, o.error)
+    } else {
+        let o = run_openloop::run(&world, &args.out, progress)?;
+        (o.success, o.report, o.error)
+    };
+    println!("{report}");
+    if let Some(err) = &error {
         eprintln!("shoal: error: {err}");
     }
-    Ok(if outcome.success {
+    Ok(if success {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

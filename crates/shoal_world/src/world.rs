@@ -49,9 +49,15 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6,
+};
 use serde::Deserialize;
 use shoal_hydro::{ActuatorCommand, Current};
+use shoal_math::{Camera, Distortion, Intrinsics, PatternGeometry, Pose};
+use shoal_optics::laser::{LaserRadiometry, Pattern};
+use shoal_optics::sensor::SensorParams;
+use shoal_optics::water::{DEFAULT_PHASE_G, DEFAULT_SCATTERING_ALBEDO, Water};
 
 use crate::diag::{SchemaError, SourceFile, finite};
 use crate::vehicle::{RPM, VehicleFile, load_vehicle};
@@ -68,6 +74,74 @@ struct RawWorld {
     #[serde(default)]
     docking_stations: Vec<RawStation>,
     goal: Option<RawGoal>,
+    water: Option<RawWater>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawWater {
+    preset: Option<String>,
+    attenuation_per_m: Option<f64>,
+    scattering_per_m: Option<f64>,
+    phase_g: Option<f64>,
+}
+
+/// `[vehicles.camera]`: the frame file's `[camera]` table plus the mount and the timing.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawVehicleCamera {
+    #[serde(default)]
+    name: Option<String>,
+    width: u32,
+    height: u32,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    distortion: Option<[f64; 5]>,
+    /// Mount position on the body, m (the camera looks forward along body x).
+    position: [f64; 3],
+    rate_hz: f64,
+    #[serde(default)]
+    latency_s: f64,
+    #[serde(default = "yes")]
+    noise: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// `[vehicles.lights]` / `[docking_stations.lights]`: the frame file's `[pattern]` table plus the
+/// mount position on the carrier and a switch.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLights {
+    wavelength_nm: f64,
+    lasers: Vec<RawLaser>,
+    position: [f64; 3],
+    #[serde(default = "yes")]
+    enabled: bool,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLaser {
+    origin: [f64; 3],
+    direction: [f64; 3],
+    power_w: Option<f64>,
+    divergence_mrad: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNavigation {
+    #[serde(default)]
+    depth_sigma_m: f64,
+    #[serde(default)]
+    heading_sigma_deg: f64,
+    #[serde(default)]
+    velocity_sigma_mps: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -115,6 +189,12 @@ struct RawVehicleEntry {
     trim_neutral: bool,
     #[serde(default)]
     commands: RawCommands,
+    role: Option<String>,
+    target: Option<String>,
+    camera: Option<RawVehicleCamera>,
+    lights: Option<RawLights>,
+    #[serde(default)]
+    navigation: RawNavigation,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -155,6 +235,7 @@ struct RawStation {
     funnel_length: Option<f64>,
     cradle_length: Option<f64>,
     capture_speed_mps: Option<f64>,
+    lights: Option<RawLights>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -163,6 +244,8 @@ struct RawGoal {
     steady_speed_mps: Option<f64>,
     speed_tolerance: Option<f64>,
     steady_window_s: Option<f64>,
+    max_lateral_error_m: Option<f64>,
+    max_heading_error_deg: Option<f64>,
 }
 
 /// Simulation settings.
@@ -218,6 +301,69 @@ pub struct WorldVehicle {
     /// Initial body velocity.
     pub nu: Vector6<f64>,
     pub commands: CommandSchedule,
+    /// What drives the vehicle (`OpenLoop`: the command schedule).
+    pub role: Role,
+    pub camera: Option<VehicleCamera>,
+    pub lights: Option<Lights>,
+    pub navigation: NavigationNoise,
+}
+
+/// What drives a vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The vehicle's `[vehicles.commands]` schedule.
+    OpenLoop,
+    /// Docks into `docking_stations[station]`, guided by that station's lights.
+    Docking { station: usize },
+}
+
+/// A camera on a vehicle: intrinsics, mount, frame rate, modelled processing latency, sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleCamera {
+    pub name: String,
+    pub camera: Camera,
+    /// Forward-looking mount (camera z = body x, camera x = body y, camera y = body z).
+    pub body_from_camera: Pose,
+    pub rate_hz: f64,
+    /// Time from capture to the estimate reaching the controller, s.
+    pub latency_s: f64,
+    pub sensor: SensorParams,
+}
+
+/// Vector lights on a carrier (a vehicle body or a station frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lights {
+    pub pattern: Pattern,
+    /// `carrier_from_pattern`: for a vehicle the pattern's z is body x (seen by a camera behind);
+    /// for a station the pattern's z is station −x (facing a vehicle arriving along +x).
+    pub carrier_from_pattern: Pose,
+    /// `false`: the lights are switched off (nothing is rendered; the negative control).
+    pub enabled: bool,
+}
+
+/// Standard deviations of the vehicle's own navigation sensors (0: exact).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct NavigationNoise {
+    pub depth_sigma_m: f64,
+    pub heading_sigma_rad: f64,
+    pub velocity_sigma_mps: f64,
+}
+
+/// `body_from_camera` (or `body_from_pattern`) rotation of a forward-looking camera or of lights
+/// seen from behind: z = body x, x = body y, y = body z (design.md).
+#[must_use]
+pub fn forward_rotation() -> UnitQuaternion<f64> {
+    let m = Matrix3::new(0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+}
+
+/// `station_from_pattern` rotation of station lights facing out of the mouth: pattern z = station
+/// −x, pattern x = station −y, pattern y = station z (a level vehicle arriving along +x sees it
+/// face-on with `camera_from_pattern` rotation identity).
+#[must_use]
+pub fn station_lights_rotation() -> UnitQuaternion<f64> {
+    let m = Matrix3::new(0.0, 0.0, -1.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
 }
 
 /// A docking station of the world (geometry in metres; `None`: sized from the hull).
@@ -231,6 +377,7 @@ pub struct WorldStation {
     pub funnel_length: Option<f64>,
     pub cradle_length: Option<f64>,
     pub capture_speed_mps: Option<f64>,
+    pub lights: Option<Lights>,
 }
 
 /// What success means for an open-loop run.
@@ -239,6 +386,10 @@ pub struct Goal {
     pub steady_speed_mps: Option<f64>,
     pub speed_tolerance: f64,
     pub steady_window_s: f64,
+    /// Docking: largest lateral offset of the nose from the axis at the mouth, m.
+    pub max_lateral_error_m: Option<f64>,
+    /// Docking: largest entry heading error at the mouth, rad.
+    pub max_heading_error_rad: Option<f64>,
 }
 
 /// A loaded, validated world.
@@ -251,6 +402,16 @@ pub struct World {
     pub vehicles: Vec<WorldVehicle>,
     pub stations: Vec<WorldStation>,
     pub goal: Option<Goal>,
+    /// The water the cameras look through (default: the paper's pool, c = 0.15 m⁻¹).
+    pub water: Water,
+}
+
+impl World {
+    /// Whether any vehicle runs closed loop.
+    #[must_use]
+    pub fn closed_loop(&self) -> bool {
+        self.vehicles.iter().any(|v| v.role != Role::OpenLoop)
+    }
 }
 
 /// Read and validate a world file and the vehicle files it names.
@@ -395,6 +556,30 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
         );
         let nu = shoal_hydro::join(&lin, &ang);
         let commands = schedule(src, &idx, &vehicle, &v.commands)?;
+        let camera = v
+            .camera
+            .as_ref()
+            .map(|c| parse_camera(src, &idx, &v.name, c, rate))
+            .transpose()?;
+        let lights = v
+            .lights
+            .as_ref()
+            .map(|l| parse_lights(src, &["vehicles", &idx, "lights"], l, forward_rotation()))
+            .transpose()?;
+        let n = &v.navigation;
+        for (k, x) in [
+            ("depth_sigma_m", n.depth_sigma_m),
+            ("heading_sigma_deg", n.heading_sigma_deg),
+            ("velocity_sigma_mps", n.velocity_sigma_mps),
+        ] {
+            finite(src, &["vehicles", &idx, "navigation", k], x)?;
+            if x < 0.0 {
+                return Err(src.error_at(
+                    &["vehicles", &idx, "navigation", k],
+                    "must be ≥ 0 (a standard deviation)",
+                ));
+            }
+        }
         vehicles.push(WorldVehicle {
             name: v.name.clone(),
             file,
@@ -402,6 +587,14 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
             world_from_body,
             nu,
             commands,
+            role: Role::OpenLoop,
+            camera,
+            lights,
+            navigation: NavigationNoise {
+                depth_sigma_m: n.depth_sigma_m,
+                heading_sigma_rad: n.heading_sigma_deg.to_radians(),
+                velocity_sigma_mps: n.velocity_sigma_mps,
+            },
         });
     }
     if vehicles.is_empty() {
@@ -452,8 +645,21 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
             funnel_length: st.funnel_length,
             cradle_length: st.cradle_length,
             capture_speed_mps: st.capture_speed_mps,
+            lights: st
+                .lights
+                .as_ref()
+                .map(|l| {
+                    parse_lights(
+                        src,
+                        &["docking_stations", &idx, "lights"],
+                        l,
+                        station_lights_rotation(),
+                    )
+                })
+                .transpose()?,
         });
     }
+    resolve_roles(src, &raw, &mut vehicles, &stations)?;
     let goal = match &raw.goal {
         None => None,
         Some(g) => {
@@ -476,10 +682,23 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
                     "must be positive and at most the duration",
                 ));
             }
+            for (k, x) in [
+                ("max_lateral_error_m", g.max_lateral_error_m),
+                ("max_heading_error_deg", g.max_heading_error_deg),
+            ] {
+                if let Some(x) = x {
+                    finite(src, &["goal", k], x)?;
+                    if x <= 0.0 {
+                        return Err(src.error_at(&["goal", k], "must be positive"));
+                    }
+                }
+            }
             Some(Goal {
                 steady_speed_mps: g.steady_speed_mps,
                 speed_tolerance: tol,
                 steady_window_s: window,
+                max_lateral_error_m: g.max_lateral_error_m,
+                max_heading_error_rad: g.max_heading_error_deg.map(f64::to_radians),
             })
         }
     };
@@ -491,7 +710,285 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
         vehicles,
         stations,
         goal,
+        water: raw
+            .water
+            .as_ref()
+            .map_or_else(|| Ok(Water::pool()), |w| parse_water(src, w))?,
     })
+}
+
+fn parse_water(src: &SourceFile, w: &RawWater) -> Result<Water, SchemaError> {
+    let mut water = if let Some(name) = &w.preset {
+        Water::preset(name).map_err(|e| src.error_at(&["water", "preset"], e.to_string()))?
+    } else {
+        let Some(c) = w.attenuation_per_m else {
+            return Err(src.error_at(
+                &["water"],
+                "give `attenuation_per_m` (c, m⁻¹) or a `preset` (pool, clear_ocean, coastal, turbid_harbour)",
+            ));
+        };
+        let mut water = Water::pool();
+        water.attenuation_per_m = c;
+        water.scattering_per_m = c * DEFAULT_SCATTERING_ALBEDO;
+        water.phase_g = DEFAULT_PHASE_G;
+        water
+    };
+    if let Some(c) = w.attenuation_per_m {
+        finite(src, &["water", "attenuation_per_m"], c)?;
+        if w.preset.is_some() && water.attenuation_per_m > 0.0 {
+            water.scattering_per_m *= c / water.attenuation_per_m;
+        }
+        water.attenuation_per_m = c;
+    }
+    if let Some(b) = w.scattering_per_m {
+        water.scattering_per_m = finite(src, &["water", "scattering_per_m"], b)?;
+    }
+    if let Some(g) = w.phase_g {
+        water.phase_g = finite(src, &["water", "phase_g"], g)?;
+    }
+    water
+        .validate()
+        .map_err(|e| src.error_at(&["water"], e.to_string()))?;
+    Ok(water)
+}
+
+fn parse_camera(
+    src: &SourceFile,
+    idx: &str,
+    vehicle: &str,
+    c: &RawVehicleCamera,
+    physics_rate_hz: f64,
+) -> Result<VehicleCamera, SchemaError> {
+    let at = |k: &'static str| ["vehicles", idx, "camera", k];
+    for (k, v) in [("fx", c.fx), ("fy", c.fy), ("rate_hz", c.rate_hz)] {
+        finite(src, &at(k), v)?;
+        if v <= 0.0 {
+            return Err(src.error_at(&at(k), "must be positive"));
+        }
+    }
+    finite(src, &at("cx"), c.cx)?;
+    finite(src, &at("cy"), c.cy)?;
+    finite(src, &at("latency_s"), c.latency_s)?;
+    if c.latency_s < 0.0 {
+        return Err(src.error_at(&at("latency_s"), "must be ≥ 0 (s)"));
+    }
+    if c.rate_hz > physics_rate_hz + 1e-9 {
+        return Err(src.error_at(
+            &at("rate_hz"),
+            format!(
+                "{} Hz is above the physics rate {physics_rate_hz} Hz; lower it or raise simulation.physics_rate_hz",
+                c.rate_hz
+            ),
+        ));
+    }
+    let ratio = physics_rate_hz / c.rate_hz;
+    if (ratio - ratio.round()).abs() > 1e-6 {
+        return Err(src.error_at(
+            &at("rate_hz"),
+            format!(
+                "the physics rate {physics_rate_hz} Hz is not a whole multiple of {} Hz; frames are taken on physics steps",
+                c.rate_hz
+            ),
+        ));
+    }
+    let position = finite3(src, &at("position"), &c.position)?;
+    let distortion = match c.distortion {
+        Some(d) => {
+            for v in d {
+                finite(src, &at("distortion"), v)?;
+            }
+            Some(Distortion::from_array(d))
+        }
+        None => None,
+    };
+    let camera = Camera::new(
+        Intrinsics {
+            width: c.width,
+            height: c.height,
+            fx: c.fx,
+            fy: c.fy,
+            cx: c.cx,
+            cy: c.cy,
+        },
+        distortion,
+    )
+    .map_err(|e| src.error_at(&["vehicles", idx, "camera"], e.to_string()))?;
+    let sensor = SensorParams {
+        noise: c.noise,
+        ..SensorParams::default()
+    };
+    Ok(VehicleCamera {
+        name: c.name.clone().unwrap_or_else(|| format!("{vehicle}_nose")),
+        camera,
+        body_from_camera: Pose::from_parts(Translation3::from(position), forward_rotation()),
+        rate_hz: c.rate_hz,
+        latency_s: c.latency_s,
+        sensor,
+    })
+}
+
+fn parse_lights(
+    src: &SourceFile,
+    at: &[&str],
+    l: &RawLights,
+    rotation: UnitQuaternion<f64>,
+) -> Result<Lights, SchemaError> {
+    let key = |rest: &[&str]| -> Vec<String> {
+        at.iter().chain(rest).map(|s| (*s).to_string()).collect()
+    };
+    let err = |rest: &[&str], msg: &str| {
+        let k = key(rest);
+        let r: Vec<&str> = k.iter().map(String::as_str).collect();
+        src.error_at(&r, msg)
+    };
+    let fin = |rest: &[&str], v: f64| {
+        let k = key(rest);
+        let r: Vec<&str> = k.iter().map(String::as_str).collect();
+        finite(src, &r, v)
+    };
+    fin(&["wavelength_nm"], l.wavelength_nm)?;
+    if !(200.0..=2000.0).contains(&l.wavelength_nm) {
+        return Err(err(
+            &["wavelength_nm"],
+            "outside 200–2000 nm; give nanometres",
+        ));
+    }
+    if l.lasers.len() < 2 {
+        return Err(err(
+            &["lasers"],
+            "a pattern needs at least 2 [[…lasers]] tables",
+        ));
+    }
+    let mut rays = Vec::new();
+    let mut radiometry = Vec::new();
+    for (i, laser) in l.lasers.iter().enumerate() {
+        let idx = i.to_string();
+        for v in laser.origin.iter().chain(&laser.direction) {
+            fin(&["lasers", &idx], *v)?;
+        }
+        let mut r = LaserRadiometry::default();
+        if let Some(p) = laser.power_w {
+            if fin(&["lasers", &idx, "power_w"], p)? < 0.0 {
+                return Err(err(&["lasers", &idx, "power_w"], "must be ≥ 0 W"));
+            }
+            r.power_w = p;
+        }
+        if let Some(d) = laser.divergence_mrad {
+            if fin(&["lasers", &idx, "divergence_mrad"], d)? < 0.0 {
+                return Err(err(
+                    &["lasers", &idx, "divergence_mrad"],
+                    "must be ≥ 0 mrad",
+                ));
+            }
+            r.divergence_mrad = d;
+        }
+        rays.push((Point3::from(laser.origin), Vector3::from(laser.direction)));
+        radiometry.push(r);
+    }
+    let geometry = PatternGeometry::new(&rays).map_err(|e| err(&["lasers"], &e.to_string()))?;
+    let pattern = Pattern::new(geometry, l.wavelength_nm, radiometry)
+        .map_err(|e| err(&[], &e.to_string()))?;
+    let k = key(&["position"]);
+    let r: Vec<&str> = k.iter().map(String::as_str).collect();
+    let position = finite3(src, &r, &l.position)?;
+    Ok(Lights {
+        pattern,
+        carrier_from_pattern: Pose::from_parts(Translation3::from(position), rotation),
+        enabled: l.enabled,
+    })
+}
+
+/// Roles, and the set-ups that cannot work: a docking vehicle needs a camera and a station with
+/// lights, and (when the lights are on) those lights inside its view at the start.
+fn resolve_roles(
+    src: &SourceFile,
+    raw: &RawWorld,
+    vehicles: &mut [WorldVehicle],
+    stations: &[WorldStation],
+) -> Result<(), SchemaError> {
+    for (i, (rv, v)) in raw.vehicles.iter().zip(vehicles.iter_mut()).enumerate() {
+        let idx = i.to_string();
+        let Some(role) = &rv.role else {
+            if rv.target.is_some() {
+                return Err(src.error_at(
+                    &["vehicles", &idx, "target"],
+                    "a target needs a role; add role = \"docking\"",
+                ));
+            }
+            continue;
+        };
+        match role.as_str() {
+            "docking" => {}
+            "leader" | "follower" => {
+                return Err(src.error_at(
+                    &["vehicles", &idx, "role"],
+                    format!("role `{role}` is not supported by this version of shoal run yet; use \"docking\" or leave it out (open loop)"),
+                ));
+            }
+            _ => {
+                return Err(src.error_at(
+                    &["vehicles", &idx, "role"],
+                    format!(
+                        "`{role}` is not a role; give \"docking\" (or leave it out: open loop)"
+                    ),
+                ));
+            }
+        }
+        let Some(target) = &rv.target else {
+            return Err(src.error_at(
+                &["vehicles", &idx, "role"],
+                "a docking vehicle needs `target = \"<station name>\"`",
+            ));
+        };
+        let Some(si) = stations.iter().position(|s| &s.name == target) else {
+            let names: Vec<&str> = stations.iter().map(|s| s.name.as_str()).collect();
+            return Err(src.error_at(
+                &["vehicles", &idx, "target"],
+                format!("no docking station `{target}`; stations are {names:?}"),
+            ));
+        };
+        let Some(camera) = &v.camera else {
+            return Err(src.error_at(
+                &["vehicles", &idx, "role"],
+                "a docking vehicle needs a [vehicles.camera] table (it docks on what it sees)",
+            ));
+        };
+        let Some(lights) = &stations[si].lights else {
+            return Err(src.error_at(
+                &["docking_stations", &si.to_string()],
+                format!(
+                    "station `{target}` has no [docking_stations.lights] for `{}` to dock on",
+                    v.name
+                ),
+            ));
+        };
+        if lights.enabled {
+            let world_from_camera = v.world_from_body * camera.body_from_camera;
+            let camera_from_pattern = world_from_camera.inverse()
+                * stations[si].world_from_station
+                * lights.carrier_from_pattern;
+            let p = camera_from_pattern * Point3::origin();
+            let seen = camera
+                .camera
+                .project(&p)
+                .is_some_and(|px| camera.camera.contains(px))
+                && p.z > 0.0;
+            if !seen {
+                let bearing = p.x.atan2(p.z).to_degrees();
+                let half = (f64::from(camera.camera.width()) / 2.0)
+                    .atan2(camera.camera.intrinsics.fx)
+                    .to_degrees();
+                return Err(src.error_at(
+                    &["vehicles", &idx, "camera"],
+                    format!(
+                        "the lights of station `{target}` are not in view at the start (bearing {bearing:.1}°, the camera sees ±{half:.1}° across); widen the camera (smaller fx) or point the vehicle at the station"
+                    ),
+                ));
+            }
+        }
+        v.role = Role::Docking { station: si };
+    }
+    Ok(())
 }
 
 fn apply(

@@ -1,0 +1,19 @@
+//! The deterministic closed loop of shoal (issue 5): dynamics at the physics rate, each camera's
+//! view rendered and estimated at its own rate, controllers fed only with estimates. Everything
+//! the loop knows, truth included, is reported through the [`Recorder`] trait; only
+//! `shoal_rerun` knows rerun.
+//!
+//! [`Sim`] is the loop (see [`closed_loop`]); build it from a loaded `shoal_world::world::World`,
+//! call [`Sim::step`] until [`Sim::finished`], [`Sim::record`] whenever a trajectory row is
+//! wanted, and read [`Sim::docking_metrics`] at the end.
+
+pub mod closed_loop;
+pub mod recorder;
+
+pub use closed_loop::{DockingMetrics, Sim, SimError, Timing, VehicleRow, build_dynamics};
+
+pub use recorder::{
+    CameraDescription, CameraSample, DetectionOverlay, EventKind, HullShape, LightsDescription,
+    MemoryRecorder, NullRecorder, Recorder, RecorderError, SceneDescription, StationDescription,
+    VehicleDescription, VehicleSample,
+};
