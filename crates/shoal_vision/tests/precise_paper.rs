@@ -75,3 +75,50 @@ fn paper_sweeps_meet_the_targets() {
         100.0 * median
     );
 }
+
+/// The same sweeps on the team's drawing of the paper's figures (`shoal_optics::paper_style`,
+/// beams drawn to 4× their real crossing), same targets.
+#[test]
+fn paper_sweeps_on_shoal_optics_drawing() {
+    let camera = paper_camera();
+    let mut points = Vec::new();
+    for theta in [10.0, 20.0, 30.0, 40.0, 50.0, 60.0] {
+        points.push((theta, 10.0, 0.0));
+    }
+    for r in [2.0, 5.0, 10.0, 15.0, 20.0] {
+        points.push((30.0, r, 0.0));
+    }
+    for b in [10.0, 20.0, 40.0, 60.0, 70.0] {
+        points.push((30.0, 10.0, b));
+    }
+    let mut t_errs = Vec::new();
+    for &(th, r, b) in &points {
+        let pose = paper_pose(r, b);
+        let pattern = shoal_math::PatternGeometry::paper(0.110, f64::to_radians(th)).unwrap();
+        let img =
+            shoal_optics::paper_style::draw(&camera, &pattern, &pose, &Default::default()).unwrap();
+        let target = Target::new(camera, pattern, 450.0);
+        let e = estimate(&img, &target, Mode::Default)
+            .unwrap_or_else(|e| panic!("θ {th} R {r} β {b}: {e}"));
+        let (et, er) = errors(&e.camera_from_pattern, &pose);
+        eprintln!(
+            "optics drawing θ {th:>4} R {r:>4} β {b:>4}: t {:.4} %  rot {:.3}°",
+            100.0 * et,
+            er.to_degrees()
+        );
+        assert!(
+            et <= 0.005,
+            "θ {th} R {r} β {b}: translation {:.3} %",
+            100.0 * et
+        );
+        let bound = if b < 20.0 { 3.0 } else { 1.0 };
+        assert!(
+            er.to_degrees() <= bound,
+            "θ {th} R {r} β {b}: rotation {:.3}°",
+            er.to_degrees()
+        );
+        t_errs.push(et);
+    }
+    t_errs.sort_by(f64::total_cmp);
+    assert!(t_errs[t_errs.len() / 2] <= 0.002);
+}
