@@ -95,8 +95,13 @@ fn paper_sweeps_on_shoal_optics_drawing() {
     for &(th, r, b) in &points {
         let pose = paper_pose(r, b);
         let pattern = shoal_math::PatternGeometry::paper(0.110, f64::to_radians(th)).unwrap();
-        let img =
-            shoal_optics::paper_style::draw(&camera, &pattern, &pose, &Default::default()).unwrap();
+        let img = shoal_optics::paper_style::draw(
+            &camera,
+            &pattern,
+            &pose,
+            &shoal_optics::paper_style::PaperStyle::default(),
+        )
+        .unwrap();
         let target = Target::new(camera, pattern, 450.0);
         let e = estimate(&img, &target, Mode::Default)
             .unwrap_or_else(|e| panic!("θ {th} R {r} β {b}: {e}"));
