@@ -674,7 +674,9 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
                     "must be positive (a fraction)",
                 ));
             }
-            let window = g.steady_window_s.unwrap_or(30.0);
+            let window = g
+                .steady_window_s
+                .unwrap_or_else(|| 30.0_f64.min(simulation.duration_s));
             finite(src, &["goal", "steady_window_s"], window)?;
             if window <= 0.0 || window > simulation.duration_s {
                 return Err(src.error_at(
