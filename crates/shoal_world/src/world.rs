@@ -1152,6 +1152,98 @@ fins_deg = { rudder = -5.0 }
         assert!(e.contains("`vehicles[0].commands.steps[0].t`"), "{e}");
     }
 
+    fn docking(edit: impl Fn(String) -> String) -> Result<World, SchemaError> {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds/docking.toml");
+        let text = std::fs::read_to_string(&path).unwrap();
+        parse_world(&SourceFile::from_text(path, edit(text)))
+    }
+
+    /// The shipped docking world: a docking vehicle with a forward camera at 10 Hz, the station's
+    /// four-laser pattern at the mouth facing the vehicle, the paper's pool water.
+    #[test]
+    fn docking_world_loads() {
+        let w = docking(|t| t).unwrap_or_else(|e| panic!("{e}"));
+        assert!(w.closed_loop());
+        let v = &w.vehicles[0];
+        assert_eq!(v.role, Role::Docking { station: 0 });
+        let cam = v.camera.as_ref().unwrap();
+        assert_eq!(cam.camera.width(), 1920);
+        assert!((cam.rate_hz - 10.0).abs() < 1e-12);
+        // Camera z is body x.
+        let z = cam.body_from_camera.rotation * Vector3::z();
+        assert!((z - Vector3::x()).norm() < 1e-12);
+        let l = w.stations[0].lights.as_ref().unwrap();
+        assert_eq!(l.pattern.geometry.lasers.len(), 4);
+        assert!(l.enabled);
+        // The pattern faces out of the mouth: its z is station −x.
+        let pz = l.carrier_from_pattern.rotation * Vector3::z();
+        assert!((pz + Vector3::x()).norm() < 1e-12);
+        assert!((w.water.attenuation_per_m - 0.15).abs() < 1e-12);
+        assert!((v.navigation.heading_sigma_rad - 0.2_f64.to_radians()).abs() < 1e-15);
+    }
+
+    /// Impossible set-ups are refused with the file, the line and the key.
+    #[test]
+    fn impossible_closed_loop_setups_are_located() {
+        let e = docking(|t| t.replace("rate_hz = 10.0", "rate_hz = 200.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("docking.toml:")
+                && e.contains("`vehicles[0].camera.rate_hz`")
+                && e.contains("above the physics rate"),
+            "{e}"
+        );
+        let e = docking(|t| t.replace("rate_hz = 10.0", "rate_hz = 30.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("whole multiple"), "{e}");
+        // Turned 90° away: the station's lights are behind the camera's field of view.
+        let e = docking(|t| t.replace("yaw_deg = -20.0", "yaw_deg = 90.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`vehicles[0].camera`") && e.contains("not in view at the start"),
+            "{e}"
+        );
+        // A narrow camera (the paper's f = 5600 px) cannot see a station 15° off the nose.
+        let e = docking(|t| t.replace("fx = 1400.0", "fx = 5600.0"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not in view"), "{e}");
+        let e = docking(|t| t.replace("role = \"docking\"", "role = \"follower\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`vehicles[0].role`") && e.contains("not supported"),
+            "{e}"
+        );
+        let e = docking(|t| t.replace("target = \"dock\"", "target = \"dok\""))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`vehicles[0].target`") && e.contains("no docking station"),
+            "{e}"
+        );
+        let e = docking(|t| t.replace("latency_s = 0.1", "latency_s = -0.1"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`vehicles[0].camera.latency_s`"), "{e}");
+        let e = docking(|t| t.replace("[vehicles.camera]", "[vehicles.camera]\nzoom = 2"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("zoom"), "{e}");
+        // Lights switched off (the negative control) are not a visibility error.
+        let w = docking(|t| {
+            t.replace("yaw_deg = -20.0", "yaw_deg = 90.0").replace(
+                "[docking_stations.lights]\n",
+                "[docking_stations.lights]\nenabled = false\n",
+            )
+        })
+        .unwrap_or_else(|e| panic!("{e}"));
+        assert!(!w.stations[0].lights.as_ref().unwrap().enabled);
+    }
+
     #[test]
     fn shipped_vehicle_files_load() {
         let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds/vehicles");
