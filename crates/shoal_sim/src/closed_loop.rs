@@ -144,6 +144,8 @@ struct FrameResult {
     vehicle: usize,
     image: image::RgbImage,
     estimate: Option<Estimate>,
+    /// True `camera_from_pattern` of the watched target (recorder and metrics only).
+    truth: Option<Pose>,
     render_s: f64,
     estimate_s: f64,
 }
@@ -240,9 +242,12 @@ pub fn build_dynamics(world: &World) -> Result<Built, SimError> {
 /// to the station, rad.
 const BEARING_MARGIN: f64 = 6.0 * std::f64::consts::PI / 180.0;
 /// LOS lookahead distances of the docking controller, m (shoal_control's REMUS defaults are 5 and
-/// 3 m; shorter ones converge on the axis within the 10 m of the docking world).
+/// 3 m). In the docking world (10 m, 1 m offset, 20° heading) a 3 m approach lookahead converges
+/// on the axis before the 2.5 m alignment limit (with 5 m it did not: abort at 2.5 m), and a 5 m
+/// homing lookahead damps the heading weave at the mouth (entry heading error 4.7° with 3 m,
+/// 3.6° with 5 m).
 const DOCKING_LOOKAHEAD_M: f64 = 3.0;
-const HOMING_LOOKAHEAD_M: f64 = 3.0;
+const HOMING_LOOKAHEAD_M: f64 = 5.0;
 
 /// Floor of the estimate's uncertainty handed to the filter: σ of each rotation-vector component
 /// (rad) and of each translation component (a fraction of the range, with a minimum in m).
@@ -570,16 +575,24 @@ impl<'w> Sim<'w> {
                 }),
                 Role::OpenLoop => None,
             };
+            let truth = match world.vehicles[k].role {
+                Role::Docking { station } => world.stations[station].lights.as_ref().map(|l| {
+                    camera_from_world
+                        * world.stations[station].world_from_station
+                        * l.carrier_from_pattern
+                }),
+                Role::OpenLoop => None,
+            };
             let seed = mix(
                 world.simulation.seed,
                 2 + k as u64,
                 self.vehicles[k].frame_count,
             );
-            jobs.push((k, scene, camera, target, seed));
+            jobs.push((k, scene, camera, target, seed, truth));
         }
         Ok(jobs
             .into_par_iter()
-            .map(|(k, scene, camera, target, seed)| {
+            .map(|(k, scene, camera, target, seed, truth)| {
                 let t0 = Instant::now();
                 let image = shoal_optics::render(&scene, &camera.camera, &camera.sensor, seed);
                 let t1 = Instant::now();
@@ -592,6 +605,7 @@ impl<'w> Sim<'w> {
                     vehicle: k,
                     image,
                     estimate,
+                    truth,
                     render_s: (t1 - t0).as_secs_f64(),
                     estimate_s: (t2 - t1).as_secs_f64(),
                 }
@@ -666,6 +680,22 @@ impl<'w> Sim<'w> {
                     }),
                 },
             )?;
+            if let (Some(e), Some(truth)) = (&f.estimate, &f.truth) {
+                let dt = e.camera_from_pattern.translation.vector - truth.translation.vector;
+                recorder.scalar(
+                    t,
+                    &format!("vehicles/{}/estimate_translation_error_m", v.name),
+                    dt.norm(),
+                )?;
+                recorder.scalar(
+                    t,
+                    &format!("vehicles/{}/estimate_rotation_error_deg", v.name),
+                    e.camera_from_pattern
+                        .rotation
+                        .angle_to(&truth.rotation)
+                        .to_degrees(),
+                )?;
+            }
             if let Some(e) = &f.estimate {
                 recorder.scalar(
                     t,
@@ -848,6 +878,17 @@ impl<'w> Sim<'w> {
                 let lat = pl + a * (lateral - pl);
                 let heading = (-axis.x).clamp(-1.0, 1.0).acos();
                 d.crossed = Some((lat, heading));
+                let name = &self.world.vehicles[k].name;
+                recorder.scalar(
+                    t_now,
+                    &format!("vehicles/{name}/docking_lateral_error_m"),
+                    lat,
+                )?;
+                recorder.scalar(
+                    t_now,
+                    &format!("vehicles/{name}/docking_heading_error_deg"),
+                    heading.to_degrees(),
+                )?;
             }
             d.events.captured = status.outcome == DockingOutcome::Captured;
             d.prev_nose_x = Some((x, lateral));
