@@ -27,10 +27,16 @@ pub struct Args {
     /// Output directory; created if missing. Receives trajectory.csv and summary.json.
     #[arg(long)]
     pub out: PathBuf,
+    /// Override the world's `simulation.seed` (sensor and navigation noise of closed-loop runs).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let world = shoal_world::world::load_world(&args.world)?;
+    let mut world = shoal_world::world::load_world(&args.world)?;
+    if let Some(seed) = args.seed {
+        world.simulation.seed = seed;
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let progress = std::io::stderr().is_terminal();
