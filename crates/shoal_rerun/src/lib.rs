@@ -1,0 +1,23 @@
+//! The only crate of shoal that knows rerun: a [`shoal_sim::Recorder`] that writes a run as a
+//! rerun recording (an `.rrd` file, a spawned viewer, or a stream to a running viewer), and a small
+//! reader used by tests and tools to check what a recording holds.
+//!
+//! Layout of a recording (entity paths; the world is NED, logged with `ViewCoordinates::FRD`,
+//! i.e. x north = forward, y east = right, z down; cameras use rerun's default RDF = OpenCV):
+//! - `world/seabed` — a grid at the sea-floor depth
+//! - `world/vehicles/<name>` — `Transform3D` world_from_body at each step; children `hull`
+//!   (ellipsoid), `lights/beams` (coloured by wavelength), `lights/wing_lights` (real and virtual),
+//!   and one child per camera with its `Pinhole`, and `image` with the overlays `image/detected_lines`,
+//!   `image/crossings`, `image/wing_lights`, `image/reprojected`
+//! - `world/station` — the docking station, its funnel and lights
+//! - `world/trajectories/<name>/truth` and `…/estimate` — line strips
+//! - `plots/<path>` — every scalar (`Scalars`) on the `sim_time` timeline
+//! - `events` — a text log of track losses, safe mode, aborts, retries, captures, rim contacts
+
+mod colour;
+mod reader;
+mod recorder;
+
+pub use colour::wavelength_to_srgb;
+pub use reader::{RecordingSummary, read_rrd};
+pub use recorder::{RecorderReadError, RerunOptions, RerunRecorder, RerunSinkError, SIM_TIMELINE};

@@ -1,0 +1,580 @@
+//! [`RerunRecorder`]: writes what the simulation reports to a rerun recording stream. Data is sent
+//! as it comes; `flush` (and `Drop`) make the file complete, so a run that stops early still leaves
+//! a valid recording of everything up to that point.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use image::RgbImage;
+use nalgebra::Point2;
+use rerun::RecordingStream;
+use shoal_math::Pose;
+use shoal_math::pattern::{CrossingTolerance, WingLightKind};
+use shoal_sim::recorder::{
+    CameraSample, EventKind, LightsDescription, Recorder, RecorderError, SceneDescription,
+    VehicleSample,
+};
+
+use crate::colour::wavelength_to_srgb;
+
+/// The timeline every sample is logged on (simulation time).
+pub const SIM_TIMELINE: &str = "sim_time";
+
+/// Could not open the rerun sink.
+#[derive(Debug, thiserror::Error)]
+pub enum RerunSinkError {
+    #[error("cannot open rerun recording `{path}`: {message}")]
+    File { path: String, message: String },
+    #[error(
+        "cannot spawn a rerun viewer ({message}); install the matching one with \
+         `pip install rerun-sdk==0.36.3` or `cargo install rerun-cli --version 0.36.3 --locked`"
+    )]
+    Spawn { message: String },
+    #[error("cannot connect to a rerun viewer at `{address}` ({message}); start one with `rerun`")]
+    Connect { address: String, message: String },
+}
+
+/// A recording could not be decoded.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot decode the rerun recording: {message}")]
+pub struct RecorderReadError {
+    pub message: String,
+}
+
+/// What to record and how finely.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RerunOptions {
+    /// Camera images are downscaled by this integer factor (1 = full resolution).
+    pub image_downscale: u32,
+    /// Trajectory strips are re-logged at most this often, seconds of simulation time.
+    pub trajectory_interval_s: f64,
+    /// At most this many points per trajectory strip (older points are decimated).
+    pub trajectory_max_points: usize,
+    /// Seabed grid: half extent and spacing, metres.
+    pub seabed_half_extent_m: f64,
+    pub seabed_spacing_m: f64,
+}
+
+impl Default for RerunOptions {
+    fn default() -> Self {
+        Self {
+            image_downscale: 4,
+            trajectory_interval_s: 1.0,
+            trajectory_max_points: 2000,
+            seabed_half_extent_m: 100.0,
+            seabed_spacing_m: 10.0,
+        }
+    }
+}
+
+#[derive(Debug, Default)]
+struct Track {
+    truth: Vec<[f32; 3]>,
+    estimate: Vec<[f32; 3]>,
+    last_logged_t: Option<f64>,
+}
+
+/// A [`Recorder`] that writes to rerun.
+pub struct RerunRecorder {
+    rec: RecordingStream,
+    options: RerunOptions,
+    tracks: HashMap<String, Track>,
+    /// Size of each camera's full image, to scale overlays.
+    camera_sizes: HashMap<(String, String), (u32, u32)>,
+}
+
+impl std::fmt::Debug for RerunRecorder {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RerunRecorder")
+            .field("options", &self.options)
+            .finish_non_exhaustive()
+    }
+}
+
+fn backend(err: impl std::fmt::Display) -> RecorderError {
+    RecorderError::Backend {
+        message: err.to_string(),
+    }
+}
+
+fn f32x3(p: &nalgebra::Point3<f64>) -> [f32; 3] {
+    [p.x as f32, p.y as f32, p.z as f32]
+}
+
+fn transform_of(pose: &Pose) -> rerun::Transform3D {
+    let t = pose.translation.vector;
+    let q = pose.rotation.quaternion();
+    rerun::Transform3D::from_translation_rotation(
+        [t.x as f32, t.y as f32, t.z as f32],
+        rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+    )
+}
+
+/// The builder every sink shares: the application id and the default layout.
+fn builder(scene_name: &str) -> rerun::RecordingStreamBuilder {
+    rerun::RecordingStreamBuilder::new("shoal").recording_name(scene_name)
+}
+
+impl RerunRecorder {
+    /// Record to an `.rrd` file.
+    pub fn to_file(
+        path: &Path,
+        scene_name: &str,
+        options: RerunOptions,
+    ) -> Result<Self, RerunSinkError> {
+        let rec = builder(scene_name)
+            .save(path)
+            .map_err(|e| RerunSinkError::File {
+                path: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+        Ok(Self::with_stream(rec, options))
+    }
+
+    /// Spawn a viewer (`rerun` on the PATH) and stream to it.
+    pub fn spawn(scene_name: &str, options: RerunOptions) -> Result<Self, RerunSinkError> {
+        let rec = builder(scene_name)
+            .spawn()
+            .map_err(|e| RerunSinkError::Spawn {
+                message: e.to_string(),
+            })?;
+        Ok(Self::with_stream(rec, options))
+    }
+
+    /// Stream to a running viewer at a gRPC address such as
+    /// `rerun+http://127.0.0.1:9876/proxy`.
+    pub fn connect(
+        address: &str,
+        scene_name: &str,
+        options: RerunOptions,
+    ) -> Result<Self, RerunSinkError> {
+        let rec = builder(scene_name)
+            .connect_grpc_opts(address.to_string())
+            .map_err(|e| RerunSinkError::Connect {
+                address: address.to_string(),
+                message: e.to_string(),
+            })?;
+        Ok(Self::with_stream(rec, options))
+    }
+
+    /// Record into memory; returns the recorder and the storage to read the bytes from.
+    pub fn memory(
+        scene_name: &str,
+        options: RerunOptions,
+    ) -> Result<(Self, rerun::sink::MemorySinkStorage), RerunSinkError> {
+        let (rec, storage) = builder(scene_name)
+            .memory()
+            .map_err(|e| RerunSinkError::File {
+                path: "<memory>".into(),
+                message: e.to_string(),
+            })?;
+        Ok((Self::with_stream(rec, options), storage))
+    }
+
+    fn with_stream(rec: RecordingStream, mut options: RerunOptions) -> Self {
+        options.image_downscale = options.image_downscale.max(1);
+        Self {
+            rec,
+            options,
+            tracks: HashMap::new(),
+            camera_sizes: HashMap::new(),
+        }
+    }
+
+    fn set_time(&self, t: f64) {
+        self.rec.set_duration_secs(SIM_TIMELINE, t);
+    }
+
+    fn log_lights(&self, base: &str, lights: &LightsDescription) -> Result<(), RecorderError> {
+        let path = format!("{base}/lights");
+        self.rec
+            .log_static(path.as_str(), &transform_of(&lights.body_from_pattern))
+            .map_err(backend)?;
+        let colour = wavelength_to_srgb(lights.wavelength_nm);
+        let strips: Vec<Vec<[f32; 3]>> = lights
+            .pattern
+            .lasers
+            .iter()
+            .map(|l| vec![f32x3(&l.origin), f32x3(&l.at(lights.beam_length_m))])
+            .collect();
+        self.rec
+            .log_static(
+                format!("{path}/beams"),
+                &rerun::LineStrips3D::new(strips)
+                    .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
+                    .with_radii([0.004_f32]),
+            )
+            .map_err(backend)?;
+        let wing = lights.pattern.wing_lights(CrossingTolerance::default());
+        let points: Vec<[f32; 3]> = wing.iter().map(|w| f32x3(&w.point)).collect();
+        let colours: Vec<rerun::Color> = wing
+            .iter()
+            .map(|w| match w.kind {
+                WingLightKind::Real => rerun::Color::from_rgb(255, 255, 255),
+                WingLightKind::Virtual => rerun::Color::from_rgb(128, 128, 128),
+            })
+            .collect();
+        let labels: Vec<String> = wing
+            .iter()
+            .map(|w| {
+                let kind = if w.kind == WingLightKind::Real {
+                    "real"
+                } else {
+                    "virtual"
+                };
+                format!("L{}×L{} {kind}", w.beams.0 + 1, w.beams.1 + 1)
+            })
+            .collect();
+        self.rec
+            .log_static(
+                format!("{path}/wing_lights"),
+                &rerun::Points3D::new(points)
+                    .with_colors(colours)
+                    .with_labels(labels)
+                    .with_radii([0.01_f32]),
+            )
+            .map_err(backend)?;
+        Ok(())
+    }
+
+    fn log_seabed(&self, depth: f64) -> Result<(), RecorderError> {
+        let h = self.options.seabed_half_extent_m;
+        let step = self.options.seabed_spacing_m.max(0.1);
+        let n = (2.0 * h / step).round() as i64;
+        let z = depth as f32;
+        let mut strips = Vec::new();
+        for i in 0..=n {
+            let c = (-h + i as f64 * step) as f32;
+            strips.push(vec![[c, -h as f32, z], [c, h as f32, z]]);
+            strips.push(vec![[-h as f32, c, z], [h as f32, c, z]]);
+        }
+        self.rec
+            .log_static(
+                "world/seabed",
+                &rerun::LineStrips3D::new(strips)
+                    .with_colors([rerun::Color::from_rgb(90, 80, 60)])
+                    .with_radii([0.02_f32]),
+            )
+            .map_err(backend)
+    }
+
+    fn blueprint(scene: &SceneDescription) -> rerun::blueprint::Blueprint {
+        use rerun::blueprint::{
+            Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, Tabs,
+            TimeSeriesView, Vertical,
+        };
+        let cameras: Vec<ContainerLike> = scene
+            .vehicles
+            .iter()
+            .flat_map(|v| {
+                v.cameras.iter().map(move |c| {
+                    Spatial2DView::new(format!("{} {}", v.name, c.name))
+                        .with_origin(format!("world/vehicles/{}/{}", v.name, c.name))
+                        .into()
+                })
+            })
+            .collect();
+        let right: Vec<ContainerLike> = vec![
+            Tabs::new(cameras).into(),
+            TimeSeriesView::new("errors and commands")
+                .with_origin("plots")
+                .into(),
+        ];
+        Blueprint::new(Horizontal::new([
+            Spatial3DView::new("world").with_origin("world").into(),
+            Vertical::new(right).into(),
+        ]))
+    }
+
+    fn log_trajectory(
+        &self,
+        name: &str,
+        kind: &str,
+        points: &[[f32; 3]],
+        colour: [u8; 3],
+    ) -> Result<(), RecorderError> {
+        if points.len() < 2 {
+            return Ok(());
+        }
+        let max = self.options.trajectory_max_points.max(2);
+        let stride = points.len().div_ceil(max);
+        let mut strip: Vec<[f32; 3]> = points.iter().step_by(stride).copied().collect();
+        if let Some(last) = points.last()
+            && strip.last() != Some(last)
+        {
+            strip.push(*last);
+        }
+        self.rec
+            .log(
+                format!("world/trajectories/{name}/{kind}"),
+                &rerun::LineStrips3D::new([strip])
+                    .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
+                    .with_radii([0.02_f32]),
+            )
+            .map_err(backend)
+    }
+}
+
+fn downscale(image: &RgbImage, factor: u32) -> RgbImage {
+    if factor <= 1 {
+        return image.clone();
+    }
+    let (w, h) = (
+        (image.width() / factor).max(1),
+        (image.height() / factor).max(1),
+    );
+    image::imageops::resize(image, w, h, image::imageops::FilterType::Triangle)
+}
+
+/// OpenCV pixel (centre of the top-left pixel at 0,0) to rerun image coordinates (its corner at
+/// 0,0), scaled.
+fn to_view(p: &Point2<f64>, scale: f64) -> [f32; 2] {
+    [((p.x + 0.5) / scale) as f32, ((p.y + 0.5) / scale) as f32]
+}
+
+impl Recorder for RerunRecorder {
+    fn scene(&mut self, scene: &SceneDescription) -> Result<(), RecorderError> {
+        Self::blueprint(scene)
+            .send(
+                &self.rec,
+                rerun::blueprint::BlueprintActivation {
+                    make_active: true,
+                    make_default: true,
+                },
+            )
+            .map_err(backend)?;
+        self.rec
+            .log_static("world", &rerun::ViewCoordinates::FRD())
+            .map_err(backend)?;
+        if let Some(depth) = scene.seabed_depth_m {
+            self.log_seabed(depth)?;
+        }
+        let scale = f64::from(self.options.image_downscale);
+        for v in &scene.vehicles {
+            let base = format!("world/vehicles/{}", v.name);
+            let half = [
+                (v.hull.length_m / 2.0) as f32,
+                (v.hull.diameter_m / 2.0) as f32,
+                (v.hull.diameter_m / 2.0) as f32,
+            ];
+            self.rec
+                .log_static(
+                    format!("{base}/hull"),
+                    &rerun::Ellipsoids3D::from_half_sizes([half])
+                        .with_colors([rerun::Color::from_rgb(230, 190, 40)])
+                        .with_fill_mode(rerun::FillMode::Solid),
+                )
+                .map_err(backend)?;
+            if let Some(lights) = &v.lights {
+                self.log_lights(&base, lights)?;
+            }
+            for c in &v.cameras {
+                let path = format!("{base}/{}", c.name);
+                self.rec
+                    .log_static(path.as_str(), &transform_of(&c.body_from_camera))
+                    .map_err(backend)?;
+                let k = c.camera.intrinsics;
+                let (w, h) = (
+                    (k.width / self.options.image_downscale).max(1),
+                    (k.height / self.options.image_downscale).max(1),
+                );
+                let pinhole = rerun::Pinhole::from_focal_length_and_resolution(
+                    [(k.fx / scale) as f32, (k.fy / scale) as f32],
+                    [w as f32, h as f32],
+                )
+                .with_principal_point([
+                    ((k.cx + 0.5) / scale) as f32,
+                    ((k.cy + 0.5) / scale) as f32,
+                ])
+                .with_image_plane_distance(1.0_f32);
+                self.rec
+                    .log_static(path.as_str(), &pinhole)
+                    .map_err(backend)?;
+                self.camera_sizes
+                    .insert((v.name.clone(), c.name.clone()), (k.width, k.height));
+            }
+        }
+        if let Some(st) = &scene.station {
+            let base = "world/station";
+            self.rec
+                .log_static(base, &transform_of(&st.world_from_station))
+                .map_err(backend)?;
+            // The funnel as rings from the mouth (radius R at x = 0) to the throat (R/4 at x = L).
+            let mut strips = Vec::new();
+            for ring in 0..=4 {
+                let f = f64::from(ring) / 4.0;
+                let x = f * st.length_m;
+                let r = st.mouth_radius_m * (1.0 - 0.75 * f);
+                let strip: Vec<[f32; 3]> = (0..=32)
+                    .map(|i| {
+                        let a = f64::from(i) / 32.0 * std::f64::consts::TAU;
+                        [x as f32, (r * a.cos()) as f32, (r * a.sin()) as f32]
+                    })
+                    .collect();
+                strips.push(strip);
+            }
+            self.rec
+                .log_static(
+                    format!("{base}/funnel"),
+                    &rerun::LineStrips3D::new(strips)
+                        .with_colors([rerun::Color::from_rgb(200, 200, 200)]),
+                )
+                .map_err(backend)?;
+            if let Some(lights) = &st.lights {
+                self.log_lights(base, lights)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn vehicles(&mut self, t: f64, samples: &[VehicleSample<'_>]) -> Result<(), RecorderError> {
+        self.set_time(t);
+        for s in samples {
+            self.rec
+                .log(
+                    format!("world/vehicles/{}", s.name),
+                    &transform_of(&s.world_from_body),
+                )
+                .map_err(backend)?;
+            for (name, value) in s.commands {
+                self.rec
+                    .log(
+                        format!("plots/{}/commands/{name}", s.name),
+                        &rerun::Scalars::single(*value),
+                    )
+                    .map_err(backend)?;
+            }
+            let track = self.tracks.entry(s.name.to_string()).or_default();
+            let p = s.world_from_body.translation.vector;
+            track.truth.push([p.x as f32, p.y as f32, p.z as f32]);
+            if let Some(est) = &s.estimated_world_from_body {
+                let e = est.translation.vector;
+                track.estimate.push([e.x as f32, e.y as f32, e.z as f32]);
+            }
+            let due = track
+                .last_logged_t
+                .is_none_or(|last| t - last >= self.options.trajectory_interval_s);
+            if due {
+                track.last_logged_t = Some(t);
+                let (truth, estimate) = (track.truth.clone(), track.estimate.clone());
+                self.log_trajectory(s.name, "truth", &truth, [240, 240, 240])?;
+                self.log_trajectory(s.name, "estimate", &estimate, [255, 120, 40])?;
+            }
+        }
+        Ok(())
+    }
+
+    fn camera(&mut self, t: f64, sample: &CameraSample<'_>) -> Result<(), RecorderError> {
+        self.set_time(t);
+        let key = (sample.vehicle.to_string(), sample.camera.to_string());
+        let Some(&(full_w, _)) = self.camera_sizes.get(&key) else {
+            return Err(RecorderError::Protocol {
+                message: format!(
+                    "camera `{}` of `{}` is not in the scene",
+                    sample.camera, sample.vehicle
+                ),
+            });
+        };
+        let factor = self.options.image_downscale;
+        let small = downscale(sample.image, factor);
+        // The effective scale from full-resolution pixels to the logged image.
+        let scale = f64::from(full_w) / f64::from(small.width());
+        let base = format!("world/vehicles/{}/{}/image", sample.vehicle, sample.camera);
+        let (w, h) = small.dimensions();
+        self.rec
+            .log(
+                base.as_str(),
+                &rerun::Image::from_rgb24(small.into_raw(), [w, h]),
+            )
+            .map_err(backend)?;
+        let overlay = format!("{base}/overlay");
+        match &sample.detection {
+            None => {
+                self.rec
+                    .log(overlay.as_str(), &rerun::Clear::recursive())
+                    .map_err(backend)?;
+            }
+            Some(d) => {
+                let segs = |s: &[[Point2<f64>; 2]]| -> Vec<Vec<[f32; 2]>> {
+                    s.iter()
+                        .map(|[a, b]| vec![to_view(a, scale), to_view(b, scale)])
+                        .collect()
+                };
+                let pts = |p: &[Point2<f64>]| -> Vec<[f32; 2]> {
+                    p.iter().map(|q| to_view(q, scale)).collect()
+                };
+                self.rec
+                    .log(
+                        format!("{overlay}/detected_lines"),
+                        &rerun::LineStrips2D::new(segs(&d.lines))
+                            .with_colors([rerun::Color::from_rgb(0, 255, 0)]),
+                    )
+                    .map_err(backend)?;
+                self.rec
+                    .log(
+                        format!("{overlay}/reprojected"),
+                        &rerun::LineStrips2D::new(segs(&d.reprojected_beams))
+                            .with_colors([rerun::Color::from_rgb(255, 0, 255)]),
+                    )
+                    .map_err(backend)?;
+                self.rec
+                    .log(
+                        format!("{overlay}/crossings"),
+                        &rerun::Points2D::new(pts(&d.crossings))
+                            .with_colors([rerun::Color::from_rgb(255, 255, 0)]),
+                    )
+                    .map_err(backend)?;
+                self.rec
+                    .log(
+                        format!("{overlay}/wing_lights"),
+                        &rerun::Points2D::new(pts(&d.wing_lights))
+                            .with_colors([rerun::Color::from_rgb(255, 0, 0)])
+                            .with_radii([3.0_f32]),
+                    )
+                    .map_err(backend)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn scalar(&mut self, t: f64, path: &str, value: f64) -> Result<(), RecorderError> {
+        self.set_time(t);
+        self.rec
+            .log(format!("plots/{path}"), &rerun::Scalars::single(value))
+            .map_err(backend)
+    }
+
+    fn event(
+        &mut self,
+        t: f64,
+        source: &str,
+        kind: EventKind,
+        message: &str,
+    ) -> Result<(), RecorderError> {
+        self.set_time(t);
+        let level = if kind.is_warning() {
+            rerun::TextLogLevel::WARN
+        } else {
+            rerun::TextLogLevel::INFO
+        };
+        let text = if message.is_empty() {
+            format!("[{source}] {}", kind.name())
+        } else {
+            format!("[{source}] {}: {message}", kind.name())
+        };
+        self.rec
+            .log("events", &rerun::TextLog::new(text).with_level(level))
+            .map_err(backend)
+    }
+
+    fn flush(&mut self) -> Result<(), RecorderError> {
+        self.rec.flush_blocking().map_err(backend)
+    }
+}
+
+impl Drop for RerunRecorder {
+    fn drop(&mut self) {
+        // Best effort: a recording stopped by an error or a signal still ends complete.
+        let _ = self.rec.flush_blocking();
+    }
+}
