@@ -30,6 +30,52 @@ pub struct Args {
     /// Override the world's `simulation.seed` (sensor and navigation noise of closed-loop runs).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Record the run for the rerun viewer into this `.rrd` file (closed-loop worlds).
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+    /// Open a rerun viewer and stream the run to it (needs `rerun` 0.36.3 on the PATH).
+    #[arg(long, conflicts_with_all = ["rrd", "connect"])]
+    pub spawn: bool,
+    /// Stream the run to a running rerun viewer, e.g. `rerun+http://127.0.0.1:9876/proxy`.
+    #[arg(long, value_name = "ADDR", conflicts_with = "rrd")]
+    pub connect: Option<String>,
+    /// Camera images in the recording are downscaled by this factor (1 = full resolution).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub rrd_downscale: u32,
+}
+
+/// The rerun recorder the flags ask for, if any.
+fn rerun_recorder(
+    args: &Args,
+    world: &shoal_world::world::World,
+) -> anyhow::Result<Option<shoal_rerun::RerunRecorder>> {
+    let options = shoal_rerun::RerunOptions {
+        image_downscale: args.rrd_downscale,
+        ..shoal_rerun::RerunOptions::default()
+    };
+    let name = args
+        .world
+        .file_stem()
+        .map_or_else(|| "world".to_string(), |s| s.to_string_lossy().into_owned());
+    let recorder = if let Some(path) = &args.rrd {
+        Some(shoal_rerun::RerunRecorder::to_file(path, &name, options)?)
+    } else if args.spawn {
+        Some(shoal_rerun::RerunRecorder::spawn(&name, options)?)
+    } else if let Some(address) = &args.connect {
+        Some(shoal_rerun::RerunRecorder::connect(
+            address, &name, options,
+        )?)
+    } else {
+        None
+    };
+    if recorder.is_some() && !world.closed_loop() {
+        anyhow::bail!(
+            "{}: recording (--rrd/--spawn/--connect) is supported for closed-loop worlds only; \
+             drop the flag or give the world a vehicle with a `role`",
+            args.world.display()
+        );
+    }
+    Ok(recorder)
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -41,9 +87,15 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;
     let progress = std::io::stderr().is_terminal();
     let (success, report, error) = if world.closed_loop() {
-        let o = run_closedloop::run(&world, &args.out, progress)?;
+        let o = match rerun_recorder(args, &world)? {
+            Some(mut recorder) => {
+                run_closedloop::run_with(&world, &args.out, progress, &mut recorder)?
+            }
+            None => run_closedloop::run(&world, &args.out, progress)?,
+        };
         (o.success, o.report, o.error)
     } else {
+        rerun_recorder(args, &world)?;
         let o = run_openloop::run(&world, &args.out, progress)?;
         (o.success, o.report, o.error)
     };

@@ -1,0 +1,82 @@
+//! `shoal run worlds/docking.toml --rrd FILE` writes a rerun recording that rerun's own decoder
+//! reads back: the world, vehicle, camera, overlay, trajectory, plot and event entities exist; there
+//! is one camera image per camera period of the simulated time (the camera renders at t = 0 and
+//! every 1/rate after); and the docking lateral-error scalar in the recording is the number in
+//! `summary.json`.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+#[test]
+fn docking_run_records_a_readable_rrd() {
+    let out = std::env::temp_dir().join(format!("shoal_cli_rrd_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let rrd = out.join("run.rrd");
+    std::fs::create_dir_all(&out).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(root().join("worlds/docking.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--rrd")
+        .arg(&rrd)
+        .output()
+        .expect("run shoal");
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let mut file = std::fs::File::open(&rrd).unwrap();
+    let rec = shoal_rerun::read_rrd(&mut file).unwrap();
+    for entity in [
+        "world",
+        "world/vehicles/remus",
+        "world/vehicles/remus/hull",
+        "world/station/lights/beams",
+        "world/station/lights/wing_lights",
+        "world/trajectories/remus/truth",
+        "events",
+    ] {
+        assert!(
+            rec.entities.contains(entity),
+            "missing {entity}: {:?}",
+            rec.entities
+        );
+    }
+    let image = rec
+        .entities
+        .iter()
+        .find(|e| e.starts_with("world/vehicles/remus/") && e.ends_with("/image"))
+        .expect("a camera image entity")
+        .clone();
+    assert!(
+        rec.entities
+            .contains(&format!("{image}/overlay/detected_lines"))
+    );
+    // Camera frames: t = 0, then one per 0.1 s (the world's 10 Hz) up to the simulated time.
+    let simulated = summary["simulated_s"].as_f64().unwrap();
+    let expected = (simulated * 10.0 + 1e-9).floor() as usize + 1;
+    assert_eq!(rec.timed_rows.get(&image), Some(&expected), "{image}");
+    assert_eq!(
+        summary["vehicles"][0]["frames"].as_u64(),
+        Some(expected as u64)
+    );
+    // The error scalar equals the summary's.
+    let lateral = summary["lateral_error_at_mouth_m"].as_f64().unwrap();
+    let series = &rec.scalars["vehicles/remus/docking_lateral_error_m"];
+    let (_, logged) = *series.last().unwrap();
+    assert!(
+        (logged - lateral).abs() <= 1e-12 * lateral.abs().max(1.0),
+        "{logged} vs {lateral}"
+    );
+    std::fs::remove_dir_all(&out).ok();
+}
