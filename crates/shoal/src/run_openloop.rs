@@ -11,10 +11,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use nalgebra::Vector3;
-use shoal_dynamics::{
-    DockingStationParams, Dynamics, DynamicsConfig, HullParams, StationId, VehicleId, VehicleSpec,
-};
-use shoal_hydro::VehicleModel;
+use shoal_dynamics::{Dynamics, StationId, VehicleId};
 use shoal_world::vehicle::RPM;
 use shoal_world::world::World;
 
@@ -71,59 +68,15 @@ fn extra_columns(world: &World) -> Vec<String> {
     cols
 }
 
+/// The rapier world of a world file, shared with the closed loop (`shoal_sim::build_dynamics`).
 fn build(world: &World) -> anyhow::Result<(Dynamics, Vec<VehicleId>, Vec<StationId>)> {
-    let config = DynamicsConfig {
-        physics_rate_hz: world.simulation.physics_rate_hz,
-        substeps: world.simulation.substeps,
-        ..DynamicsConfig::default()
-    };
-    let mut dynamics = Dynamics::new(config).with_context(|| world.path.display().to_string())?;
-    dynamics.set_current(world.current.clone());
-    let mut ids = Vec::new();
-    for v in &world.vehicles {
-        let model = VehicleModel::new(v.vehicle.params.clone())
-            .with_context(|| format!("{}: vehicle `{}`", v.file.display(), v.name))?;
-        let h = v.vehicle.hull;
-        let id = dynamics.add_vehicle(VehicleSpec {
-            name: v.name.clone(),
-            model,
-            hull: HullParams {
-                length: h.length,
-                diameter: h.diameter,
-                center_x: h.center_x,
-            },
-            world_from_body: v.world_from_body,
-            nu: v.nu,
-            actuators: None,
-        })?;
-        dynamics.set_command(id, v.commands.at(0.0).clone())?;
-        ids.push(id);
-    }
-    let mut stations = Vec::new();
-    for s in &world.stations {
-        let mut p = DockingStationParams::for_hull(s.world_from_station, s.hull_diameter);
-        if let Some(x) = s.mouth_radius {
-            p.mouth_radius = x;
-        }
-        if let Some(x) = s.throat_radius {
-            p.throat_radius = x;
-        }
-        if let Some(x) = s.funnel_length {
-            p.funnel_length = x;
-        }
-        if let Some(x) = s.cradle_length {
-            p.cradle_length = x;
-        }
-        if let Some(x) = s.capture_speed_mps {
-            p.capture_speed = x;
-        }
-        stations.push(
-            dynamics.add_docking_station(p).with_context(|| {
-                format!("{}: docking station `{}`", world.path.display(), s.name)
-            })?,
-        );
-    }
-    Ok((dynamics, ids, stations))
+    let (dynamics, ids, stations) =
+        shoal_sim::build_dynamics(world).with_context(|| world.path.display().to_string())?;
+    Ok((
+        dynamics,
+        ids,
+        stations.into_iter().map(|(id, _)| id).collect(),
+    ))
 }
 
 fn fmt_num(x: f64) -> String {
