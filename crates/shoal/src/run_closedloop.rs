@@ -12,15 +12,7 @@ use anyhow::Context;
 use shoal_sim::{NullRecorder, Recorder, Sim};
 use shoal_world::world::World;
 
-/// What the run produced.
-#[derive(Debug)]
-pub struct Outcome {
-    pub success: bool,
-    /// A few lines for stdout.
-    pub report: String,
-    /// The divergence, if the run stopped early.
-    pub error: Option<String>,
-}
+pub use super::run_openloop::Outcome;
 
 /// Run the world and write `out/trajectory.csv` and `out/summary.json`.
 pub fn run(world: &World, out: &Path, progress: bool) -> anyhow::Result<Outcome> {
@@ -211,12 +203,7 @@ pub fn run_with(
         },
         "vehicles": vehicles_json,
     });
-    let summary_path = out.join("summary.json");
-    std::fs::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )
-    .with_context(|| format!("{}: cannot write the file", summary_path.display()))?;
+    let summary_path = super::run_openloop::write_summary(out, &summary)?;
     let _ = write!(
         report,
         "{}: {reason}\ntime: render {:.1} s, estimate {:.1} s, physics {:.1} s, control {:.1} s\nwrote {} and {} ({simulated:.1} s simulated in {wall:.1} s, {rtf:.2}× real time)",

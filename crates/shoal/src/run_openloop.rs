@@ -79,6 +79,17 @@ fn build(world: &World) -> anyhow::Result<(Dynamics, Vec<VehicleId>, Vec<Station
     ))
 }
 
+/// Write `out/summary.json` (pretty JSON, newline-terminated); returns its path.
+pub fn write_summary(
+    out: &Path,
+    summary: &serde_json::Value,
+) -> anyhow::Result<std::path::PathBuf> {
+    let summary_path = out.join("summary.json");
+    std::fs::write(&summary_path, serde_json::to_string_pretty(summary)? + "\n")
+        .with_context(|| format!("{}: cannot write the file", summary_path.display()))?;
+    Ok(summary_path)
+}
+
 fn fmt_num(x: f64) -> String {
     // Shortest representation that round-trips: deterministic and exact.
     format!("{x}")
@@ -314,12 +325,7 @@ pub fn run(world: &World, out: &Path, progress: bool) -> anyhow::Result<Outcome>
         "real_time_factor": rtf,
         "vehicles": vehicles_json,
     });
-    let summary_path = out.join("summary.json");
-    std::fs::write(
-        &summary_path,
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )
-    .with_context(|| format!("{}: cannot write the file", summary_path.display()))?;
+    let summary_path = write_summary(out, &summary)?;
     let _ = write!(
         report,
         "{}: {reason}\nwrote {} and {} ({simulated} s simulated in {wall:.2} s, {rtf:.0}× real time)",
