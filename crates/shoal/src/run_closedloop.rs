@@ -101,87 +101,14 @@ pub fn run_with(
     recorder.flush()?;
     let timing = sim.timing();
 
-    let metrics = sim.docking_metrics()?;
-    let goal = world.goal.as_ref();
-    let mut success = error.is_none() && !metrics.is_empty();
-    let mut reasons = Vec::new();
-    let mut vehicles_json = Vec::new();
+    let verdict = sim.summary(error.clone())?;
+    let success = verdict.success;
+    let reason = verdict.reason();
     let mut report = String::new();
-    for m in &metrics {
-        let lat = m.lateral_error_at_mouth_m;
-        let head = m.entry_heading_error_rad.map(f64::to_degrees);
-        let avail = f64::from(m.detections) / f64::from(m.frames.max(1));
-        let avail_far =
-            f64::from(m.detections_beyond_blind) / f64::from(m.frames_beyond_blind.max(1));
-        let captured = m.outcome == shoal_dynamics::DockingOutcome::Captured;
-        if captured {
-            reasons.push(format!(
-                "{} captured in `{}` at {:.2} s",
-                m.vehicle,
-                m.station,
-                m.captured_at.unwrap_or(simulated)
-            ));
-        } else {
-            success = false;
-            reasons.push(format!(
-                "{} not captured in `{}`: outcome {:?}, last phase {}",
-                m.vehicle,
-                m.station,
-                m.outcome,
-                m.phases.last().map_or("none", String::as_str)
-            ));
-        }
-        if let (Some(limit), Some(l)) = (goal.and_then(|g| g.max_lateral_error_m), lat)
-            && l > limit
-        {
-            success = false;
-            reasons.push(format!("lateral error at the mouth {l:.3} m > {limit} m"));
-        }
-        if let (Some(limit), Some(h)) = (goal.and_then(|g| g.max_heading_error_rad), head)
-            && h > limit.to_degrees()
-        {
-            success = false;
-            reasons.push(format!(
-                "entry heading error {h:.2}° > {:.1}°",
-                limit.to_degrees()
-            ));
-        }
-        vehicles_json.push(serde_json::json!({
-            "name": m.vehicle,
-            "station": m.station,
-            "outcome": format!("{:?}", m.outcome),
-            "captured_at_s": m.captured_at,
-            "lateral_error_at_mouth_m": lat,
-            "entry_heading_error_deg": head,
-            "touched_rim": m.touched_rim,
-            "frames": m.frames,
-            "frames_with_pose": m.detections,
-            "estimator_availability": avail,
-            "estimator_availability_beyond_blind_distance": avail_far,
-            "phases": m.phases,
-        }));
-        let _ = writeln!(
-            report,
-            "{}: {:?}{}, lateral error at the mouth {}, entry heading error {}, estimator availability {:.0} % ({:.0} % beyond the blind distance), phases {}",
-            m.vehicle,
-            m.outcome,
-            m.captured_at
-                .map(|t| format!(" at {t:.2} s"))
-                .unwrap_or_default(),
-            lat.map_or("n/a (never reached the mouth)".into(), |l| format!(
-                "{l:.3} m"
-            )),
-            head.map_or("n/a".into(), |h| format!("{h:.2}°")),
-            avail * 100.0,
-            avail_far * 100.0,
-            m.phases.join(" → ")
-        );
+    for line in &verdict.lines {
+        let _ = writeln!(report, "{line}");
     }
-    if let Some(e) = &error {
-        reasons.insert(0, format!("stopped: {e}"));
-    }
-    let reason = reasons.join("; ");
-    let first = metrics.first();
+    let first_docking = verdict.vehicles.iter().find(|v| v["role"] == "docking");
     let summary = serde_json::json!({
         "success": success,
         "reason": reason,
@@ -190,9 +117,10 @@ pub fn run_with(
         "duration_s": world.simulation.duration_s,
         "simulated_s": simulated,
         "physics_rate_hz": rate,
-        "lateral_error_at_mouth_m": first.and_then(|m| m.lateral_error_at_mouth_m),
-        "entry_heading_error_deg": first.and_then(|m| m.entry_heading_error_rad.map(f64::to_degrees)),
-        "estimator_availability": first.map(|m| f64::from(m.detections) / f64::from(m.frames.max(1))),
+        "lateral_error_at_mouth_m": first_docking.map(|v| v["lateral_error_at_mouth_m"].clone()),
+        "entry_heading_error_deg": first_docking.map(|v| v["entry_heading_error_deg"].clone()),
+        "estimator_availability": first_docking.map(|v| v["estimator_availability"].clone()),
+        "metrics": verdict.metrics,
         "wall_time_s": wall,
         "real_time_factor": rtf,
         "time_s": {
@@ -201,7 +129,7 @@ pub fn run_with(
             "physics": timing.physics_s,
             "control": timing.control_s,
         },
-        "vehicles": vehicles_json,
+        "vehicles": verdict.vehicles,
     });
     let summary_path = super::run_openloop::write_summary(out, &summary)?;
     let _ = write!(

@@ -78,6 +78,10 @@ pub struct DockingMetrics {
     /// Angle between the vehicle's axis and the station axis at the mouth crossing, rad (truth).
     pub entry_heading_error_rad: Option<f64>,
     pub touched_rim: bool,
+    /// Fastest speed of the hull relative to the station at the start of a rim contact, m/s.
+    pub rim_strike_speed_mps: Option<f64>,
+    /// Aborted approaches (each followed by a retry or by giving up).
+    pub aborts: u32,
     /// Camera frames taken and frames with a pose.
     pub frames: u32,
     pub detections: u32,
@@ -87,6 +91,12 @@ pub struct DockingMetrics {
     pub detections_beyond_blind: u32,
     /// Controller phases in the order visited.
     pub phases: Vec<String>,
+}
+
+/// The formation figures of one follower (truth, after the fact).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FormationMetrics {
+    pub vehicle: String,
 }
 
 /// One row of the trajectory: truth, then the values of [`Sim::extra_columns`].
@@ -128,6 +138,8 @@ struct Docker {
     frames_far: u32,
     detections_far: u32,
     rng: Xoshiro256PlusPlus,
+    rim_strike_speed: Option<f64>,
+    aborts: u32,
 }
 
 struct SimVehicle {
@@ -364,6 +376,8 @@ impl<'w> Sim<'w> {
                             1,
                             k as u64,
                         )),
+                        rim_strike_speed: None,
+                        aborts: 0,
                     })
                 }
             };
@@ -412,6 +426,12 @@ impl<'w> Sim<'w> {
             timing: Timing::default(),
             stop_after: None,
         })
+    }
+
+    /// The world this loop runs.
+    #[must_use]
+    pub fn world(&self) -> &'w World {
+        self.world
     }
 
     /// Names of the columns after the truth in [`VehicleRow::extras`].
@@ -772,6 +792,9 @@ impl<'w> Sim<'w> {
             d.events = ControlEvents::default();
             let phase = d.controller.phase().as_str().to_string();
             if d.phases.last() != Some(&phase) {
+                if phase == shoal_control::DockingPhase::BackOff.as_str() {
+                    d.aborts += 1;
+                }
                 recorder.event(t, &name, EventKind::Note, &format!("phase {phase}"))?;
                 d.phases.push(phase);
             }
@@ -815,13 +838,16 @@ impl<'w> Sim<'w> {
         for c in &report.contacts {
             if let (true, ContactTarget::Station { station, part }) = (c.started, c.other) {
                 let k = c.vehicle.0;
+                let nu = self.dynamics.vehicle_state(c.vehicle)?.nu;
+                let speed = Vector3::new(nu[0], nu[1], nu[2]).norm();
                 if let Some(d) = self.vehicles.get_mut(k).and_then(|v| v.docker.as_mut())
                     && self.stations[d.station].0 == station
                     && part == StationPart::Rim
                 {
                     // Only a rim strike is a failed entry; the cone and the cradle guide the
-                    // vehicle in.
+                    // vehicle in. (Stations do not move: the hull speed is the strike speed.)
                     d.events.contact = true;
+                    d.rim_strike_speed = Some(d.rim_strike_speed.map_or(speed, |m| m.max(speed)));
                 }
                 let name = &self.world.vehicles[k].name;
                 let kind = if part == StationPart::Rim {
@@ -1003,6 +1029,12 @@ impl<'w> Sim<'w> {
         Ok(rows)
     }
 
+    /// The formation figures of every follower so far.
+    #[must_use]
+    pub fn formation_metrics(&self) -> Vec<FormationMetrics> {
+        Vec::new()
+    }
+
     /// The docking outcome of every docking vehicle so far.
     pub fn docking_metrics(&self) -> Result<Vec<DockingMetrics>, SimError> {
         let mut out = Vec::new();
@@ -1019,6 +1051,8 @@ impl<'w> Sim<'w> {
                 lateral_error_at_mouth_m: d.crossed.map(|c| c.0),
                 entry_heading_error_rad: d.crossed.map(|c| c.1),
                 touched_rim: status.touched_rim,
+                rim_strike_speed_mps: d.rim_strike_speed,
+                aborts: d.aborts,
                 frames: d.frames,
                 detections: d.detections,
                 frames_beyond_blind: d.frames_far,

@@ -9,11 +9,15 @@
 
 pub mod closed_loop;
 pub mod recorder;
+pub mod summary;
 
-pub use closed_loop::{DockingMetrics, Sim, SimError, Timing, VehicleRow, build_dynamics};
+pub use closed_loop::{
+    DockingMetrics, FormationMetrics, Sim, SimError, Timing, VehicleRow, build_dynamics,
+};
 
 pub use recorder::{
     CameraDescription, CameraSample, DetectionOverlay, EventKind, HullShape, LightsDescription,
     MemoryRecorder, NullRecorder, Recorder, RecorderError, SceneDescription, StationDescription,
     VehicleDescription, VehicleSample,
 };
+pub use summary::RunSummary;

@@ -4,6 +4,7 @@
 
 pub mod diag;
 pub mod frame;
+pub mod monte_carlo;
 pub mod vehicle;
 pub mod world;
 

@@ -75,6 +75,7 @@ struct RawWorld {
     docking_stations: Vec<RawStation>,
     goal: Option<RawGoal>,
     water: Option<RawWater>,
+    monte_carlo: Option<crate::monte_carlo::RawMonteCarlo>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -404,6 +405,8 @@ pub struct World {
     pub goal: Option<Goal>,
     /// The water the cameras look through (default: the paper's pool, c = 0.15 m⁻¹).
     pub water: Water,
+    /// What `shoal batch` varies from run to run ([`World::randomized`]).
+    pub monte_carlo: crate::monte_carlo::MonteCarlo,
 }
 
 impl World {
@@ -704,7 +707,9 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
             })
         }
     };
+    let monte_carlo = crate::monte_carlo::parse(src, raw.monte_carlo.as_ref(), &vehicles)?;
     Ok(World {
+        monte_carlo,
         path: src.path.clone(),
         description: raw.description,
         simulation,
