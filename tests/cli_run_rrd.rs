@@ -2,11 +2,13 @@
 //! reads back: the world, vehicle, camera, overlay, trajectory, plot and event entities exist; there
 //! is one camera image per camera period of the simulated time (the camera renders at t = 0 and
 //! every 1/rate after); and the docking lateral-error scalar in the recording is the number in
-//! `summary.json`.
+//! `summary.json`. A run stopped by SIGINT (Ctrl-C) ends with exit status 130, a summary that says
+//! it was interrupted, and a recording that still decodes and holds every frame the run took.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::PathBuf;
 use std::process::Command;
+use std::time::{Duration, Instant};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -78,5 +80,85 @@ fn docking_run_records_a_readable_rrd() {
         (logged - lateral).abs() <= 1e-12 * lateral.abs().max(1.0),
         "{logged} vs {lateral}"
     );
+    std::fs::remove_dir_all(&out).ok();
+}
+
+/// SIGINT mid-run: the loop stops at the next step, `summary.json` says `success: false` with the
+/// reason "interrupted by the user (Ctrl-C) at t = … s" before the end of the world's duration,
+/// the exit status is 130, and the `.rrd` is complete up to that step: it decodes, and its camera
+/// image count equals the frames the summary counts.
+#[test]
+fn ctrl_c_stops_the_run_and_leaves_a_valid_recording() {
+    let out = std::env::temp_dir().join(format!("shoal_cli_rrd_int_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    std::fs::create_dir_all(&out).unwrap();
+    let rrd = out.join("run.rrd");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .arg("run")
+        .arg(root().join("worlds/docking.toml"))
+        .arg("--out")
+        .arg(&out)
+        .arg("--rrd")
+        .arg(&rrd)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("start shoal");
+    // trajectory.csv is created once the simulation is set up and the scene is recorded, right
+    // before the loop starts; give the loop a few hundred milliseconds of steps after that.
+    let started = Instant::now();
+    while !out.join("trajectory.csv").exists() {
+        assert!(
+            started.elapsed() < Duration::from_mins(2),
+            "shoal never started its loop"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "shoal exited early");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs_f64(0.5));
+    let killed = Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status()
+        .expect("run kill");
+    assert!(killed.success());
+    let o = child.wait_with_output().expect("wait for shoal");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}\n{stderr}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["success"], false);
+    let reason = summary["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("interrupted by the user (Ctrl-C) at t = "),
+        "{reason}"
+    );
+    let simulated = summary["simulated_s"].as_f64().unwrap();
+    assert!(simulated < summary["duration_s"].as_f64().unwrap());
+    assert!(
+        reason.contains(&format!("at t = {simulated:.2} s")),
+        "{reason}"
+    );
+    let csv = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert!(csv.lines().count() >= 2, "{csv}");
+    let mut file = std::fs::File::open(&rrd).unwrap();
+    let rec = shoal_rerun::read_rrd(&mut file).unwrap();
+    assert!(rec.entities.contains("world/vehicles/remus"));
+    let image = rec
+        .entities
+        .iter()
+        .find(|e| e.starts_with("world/vehicles/remus/") && e.ends_with("/image"))
+        .expect("a camera image entity")
+        .clone();
+    let frames = summary["vehicles"][0]["frames"].as_u64().unwrap();
+    assert!(frames >= 1);
+    assert_eq!(rec.timed_rows.get(&image).copied(), Some(frames as usize));
+    // The closing real-time-factor scalar is written after the loop stopped.
+    assert!(rec.scalars.contains_key("run/real_time_factor"));
     std::fs::remove_dir_all(&out).ok();
 }

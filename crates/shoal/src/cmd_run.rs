@@ -5,7 +5,8 @@
 //!
 //! Exit codes: 0 the run finished and met its goal (or has none); 1 it diverged or missed its
 //! goal (the files are still written, `success` is false and `reason` says why); 2 the world or
-//! a vehicle file is unusable, or the output cannot be written.
+//! a vehicle file is unusable, or the output cannot be written; 130 Ctrl-C stopped a closed-loop
+//! run (the files and the recording are still written, up to the last step).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -103,7 +104,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if let Some(err) = &error {
         eprintln!("shoal: error: {err}");
     }
-    Ok(if success {
+    Ok(if run_closedloop::interrupted() {
+        ExitCode::from(run_closedloop::INTERRUPTED_EXIT_CODE)
+    } else if success {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
