@@ -31,6 +31,10 @@ pub struct Args {
     /// Override the world's `simulation.seed` (sensor and navigation noise of closed-loop runs).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Apply the world's `[monte_carlo]` variations drawn from the seed: exactly run i of
+    /// `shoal batch WORLD --seed S` when the seed is S + i.
+    #[arg(long)]
+    pub randomize: bool,
     /// Record the run for the rerun viewer into this `.rrd` file (closed-loop worlds).
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
@@ -83,6 +87,9 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let mut world = shoal_world::world::load_world(&args.world)?;
     if let Some(seed) = args.seed {
         world.simulation.seed = seed;
+    }
+    if args.randomize {
+        world = world.randomized(world.simulation.seed);
     }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("{}: cannot create the output directory", args.out.display()))?;

@@ -1,6 +1,7 @@
 //! `shoal`: the command-line program. Each subcommand lives in its own module; this file only
 //! parses arguments, dispatches, and turns errors into a one-line message and an exit code.
 
+mod cmd_batch;
 mod cmd_estimate;
 mod cmd_render;
 mod cmd_run;
@@ -28,6 +29,8 @@ enum Command {
     Sweep(cmd_sweep::Args),
     /// Run a world file (open loop or closed loop) and write its trajectory and summary.
     Run(cmd_run::Args),
+    /// Run a Monte Carlo batch of a world (or merge shard outputs) and aggregate the results.
+    Batch(cmd_batch::Args),
 }
 
 fn main() -> ExitCode {
@@ -37,6 +40,7 @@ fn main() -> ExitCode {
         Command::Estimate(args) => cmd_estimate::run(&args),
         Command::Sweep(args) => cmd_sweep::run(&args),
         Command::Run(args) => cmd_run::run(&args),
+        Command::Batch(args) => cmd_batch::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,329 @@
+//! The pieces of `shoal batch` that run and store runs: one Monte Carlo run
+//! ([`run_one`]: `World::randomized`, `Sim::new`, steps until finished, `Sim::summary`), its
+//! line of `runs.jsonl` ([`RunRecord`]), the batch's identity in `batch.json` ([`Manifest`]) and
+//! the shard arithmetic ([`Shard`]).
+
+use std::collections::BTreeMap;
+use std::io::{BufRead as _, Write as _};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use serde::{Deserialize, Serialize};
+use shoal_sim::{NullRecorder, Sim};
+use shoal_world::world::World;
+
+/// One line of `runs.jsonl`. Every field but `wall_s` is a function of the world file and the
+/// seed alone (the same bytes at any thread count, on any shard).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunRecord {
+    /// Index in the batch, 0-based.
+    pub run: u64,
+    /// `base_seed + run` (wrapping).
+    pub seed: u64,
+    /// The run met the world's goal.
+    pub success: bool,
+    /// Why, in words (`RunSummary::reason`).
+    pub reason: String,
+    /// The simulation error that stopped the run early, if any.
+    pub error: Option<String>,
+    /// The named headline figures (`RunSummary::metrics`; non-finite values are left out).
+    pub metrics: BTreeMap<String, f64>,
+    /// Simulated time, s.
+    pub simulated_s: f64,
+    /// Wall-clock time of this run, s (the only field that varies between identical runs).
+    pub wall_s: f64,
+}
+
+/// `DIR/batch.json`: what a batch directory holds, so that `shoal batch merge` can refuse shards
+/// of different batches.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// The world file as given on the command line.
+    pub world: String,
+    /// FNV-1a 64 of the world file's and its vehicle files' bytes, hex.
+    pub world_hash: String,
+    pub base_seed: u64,
+    /// Runs in the whole batch (all shards).
+    pub runs: u64,
+    /// `"I/N"` for a shard, `"all"` for a whole batch, `"merged"` for a merge.
+    pub shard: String,
+    /// For a merge: the directories merged, in the order given.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sources: Vec<String>,
+    /// The shoal version that wrote the directory.
+    pub shoal_version: String,
+}
+
+pub const MANIFEST: &str = "batch.json";
+pub const RUNS: &str = "runs.jsonl";
+
+/// A slice of a batch: run `i` belongs to shard `index` of `count` when `i % count == index`.
+/// 0-based, as `$SLURM_ARRAY_TASK_ID` (with `--array=0-15`) and `$JOB_COMPLETION_INDEX` are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    /// The whole batch.
+    pub const ALL: Shard = Shard { index: 0, count: 1 };
+
+    /// The run indices of this shard among `runs`.
+    pub fn runs(self, runs: u64) -> impl Iterator<Item = u64> {
+        (self.index..runs).step_by(self.count as usize)
+    }
+
+    /// `"I/N"`, or `"all"` for the whole batch.
+    #[must_use]
+    pub fn label(self) -> String {
+        if self == Self::ALL {
+            "all".into()
+        } else {
+            format!("{}/{}", self.index, self.count)
+        }
+    }
+}
+
+/// clap's parser for `--shard I/N`.
+pub fn parse_shard(s: &str) -> Result<Shard, String> {
+    let usage = "give I/N with 0 ≤ I < N, e.g. 3/16 (I is 0-based, as $SLURM_ARRAY_TASK_ID \
+                 with --array=0-15 or $JOB_COMPLETION_INDEX)";
+    let Some((i, n)) = s.split_once('/') else {
+        return Err(format!("`{s}` is not I/N; {usage}"));
+    };
+    let parse = |x: &str| x.trim().parse::<u64>();
+    let (Ok(index), Ok(count)) = (parse(i), parse(n)) else {
+        return Err(format!("`{s}` is not two whole numbers; {usage}"));
+    };
+    if count == 0 {
+        return Err(format!("`{s}`: there must be at least one shard; {usage}"));
+    }
+    if index >= count {
+        return Err(format!(
+            "`{s}`: shard index {index} is out of range for {count} shards (0-based: 0..={}); {usage}",
+            count - 1
+        ));
+    }
+    Ok(Shard { index, count })
+}
+
+/// FNV-1a, 64 bit, over the world file and its vehicle files in order: a short content
+/// fingerprint (not a cryptographic hash; written here because it is eight lines).
+pub fn world_hash(world: &World) -> anyhow::Result<String> {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut files: Vec<PathBuf> = vec![world.path.clone()];
+    files.extend(world.vehicles.iter().map(|v| v.file.clone()));
+    for f in files {
+        let bytes = std::fs::read(&f).with_context(|| format!("{}: cannot read", f.display()))?;
+        for b in bytes.iter().chain(&[0xff]) {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    Ok(format!("{h:016x}"))
+}
+
+/// Run one Monte Carlo run of `world` with `seed` to its end. A failure to start, a step error
+/// or a failure to summarise becomes a failed record carrying the error; it never panics.
+/// `progress(steps)` is called as steps are done (with the remainder at the end, so the calls
+/// add up to the planned steps even when the run stops early).
+pub fn run_one(
+    world: &World,
+    run: u64,
+    seed: u64,
+    planned_steps: u64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> RunRecord {
+    const REPORT_EVERY: u64 = 25;
+    let started = Instant::now();
+    let randomized = world.randomized(seed);
+    let failed = |error: String, simulated_s: f64| RunRecord {
+        run,
+        seed,
+        success: false,
+        reason: format!("stopped: {error}"),
+        error: Some(error),
+        metrics: BTreeMap::new(),
+        simulated_s,
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    let mut sim = match Sim::new(&randomized) {
+        Ok(sim) => sim,
+        Err(e) => {
+            progress(planned_steps);
+            return failed(format!("cannot start the run: {e}"), 0.0);
+        }
+    };
+    let mut recorder = NullRecorder;
+    let mut error = None;
+    let mut reported = 0;
+    while !sim.finished() {
+        if let Err(e) = sim.step(&mut recorder) {
+            error = Some(format!("at t = {:.2} s: {e}", sim.time()));
+            break;
+        }
+        let (step, _) = sim.progress();
+        if step >= reported + REPORT_EVERY {
+            progress(step - reported);
+            reported = step;
+        }
+    }
+    progress(planned_steps.saturating_sub(reported));
+    match sim.summary(error) {
+        Ok(s) => RunRecord {
+            run,
+            seed,
+            success: s.success,
+            reason: s.reason(),
+            error: s.error.clone(),
+            metrics: s
+                .metrics
+                .into_iter()
+                .filter(|(_, v)| v.is_finite())
+                .collect(),
+            simulated_s: s.simulated_s,
+            wall_s: started.elapsed().as_secs_f64(),
+        },
+        Err(e) => failed(format!("cannot summarise the run: {e}"), sim.time()),
+    }
+}
+
+/// Write one record as a JSON line.
+pub fn write_record(out: &mut impl std::io::Write, r: &RunRecord) -> anyhow::Result<()> {
+    serde_json::to_writer(&mut *out, r)?;
+    out.write_all(b"\n")?;
+    Ok(())
+}
+
+/// Write all records, in the order given, to `path` (through a temporary file renamed over it,
+/// so a reader never sees half a file).
+pub fn write_runs(path: &Path, records: &[RunRecord]) -> anyhow::Result<()> {
+    let tmp = path.with_extension("jsonl.tmp");
+    let file = std::fs::File::create(&tmp)
+        .with_context(|| format!("{}: cannot create the file", tmp.display()))?;
+    let mut w = std::io::BufWriter::new(file);
+    for r in records {
+        write_record(&mut w, r).with_context(|| tmp.display().to_string())?;
+    }
+    w.flush().with_context(|| tmp.display().to_string())?;
+    drop(w);
+    std::fs::rename(&tmp, path)
+        .with_context(|| format!("{}: cannot replace the file", path.display()))?;
+    Ok(())
+}
+
+/// Read `runs.jsonl`: every line a [`RunRecord`], errors located by line. A last line cut short
+/// (a batch killed while writing) is skipped with a warning.
+pub fn read_runs(path: &Path) -> anyhow::Result<Vec<RunRecord>> {
+    let file = std::fs::File::open(path)
+        .with_context(|| format!("{}: cannot read the file", path.display()))?;
+    let lines: Vec<String> = std::io::BufReader::new(file)
+        .lines()
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("{}: cannot read the file", path.display()))?;
+    let mut out = Vec::with_capacity(lines.len());
+    for (i, line) in lines.iter().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        match serde_json::from_str::<RunRecord>(line) {
+            Ok(r) => out.push(r),
+            Err(e) if i + 1 == lines.len() && e.is_eof() => {
+                eprintln!(
+                    "shoal: warning: {}:{}: the last line is cut short (a killed batch?); skipped",
+                    path.display(),
+                    i + 1
+                );
+            }
+            Err(e) => anyhow::bail!(
+                "{}:{}: not a run record ({e}); the file must hold the JSON lines `shoal batch` writes",
+                path.display(),
+                i + 1
+            ),
+        }
+    }
+    Ok(out)
+}
+
+/// Read `DIR/batch.json`.
+pub fn read_manifest(dir: &Path) -> anyhow::Result<Manifest> {
+    let path = dir.join(MANIFEST);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{}: cannot read the file; is {} the --out directory of a `shoal batch`?",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not a batch manifest", path.display()))
+}
+
+/// Write `DIR/batch.json`.
+pub fn write_manifest(dir: &Path, m: &Manifest) -> anyhow::Result<()> {
+    let path = dir.join(MANIFEST);
+    let text = serde_json::to_string_pretty(m)?;
+    std::fs::write(&path, text + "\n")
+        .with_context(|| format!("{}: cannot write the file", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_runs() {
+        let mut all: Vec<u64> = Vec::new();
+        for i in 0..4 {
+            let s = parse_shard(&format!("{i}/4")).unwrap();
+            all.extend(s.runs(10));
+        }
+        all.sort_unstable();
+        assert_eq!(all, (0..10).collect::<Vec<_>>());
+        assert_eq!(
+            parse_shard("1/4").unwrap().runs(10).collect::<Vec<_>>(),
+            [1, 5, 9]
+        );
+        assert_eq!(Shard::ALL.runs(3).collect::<Vec<_>>(), [0, 1, 2]);
+        assert_eq!(
+            parse_shard("3/2").unwrap_err().split(';').next().unwrap(),
+            "`3/2`: shard index 3 is out of range for 2 shards (0-based: 0..=1)"
+        );
+        assert!(parse_shard("1/0").is_err());
+        assert!(parse_shard("2").is_err());
+        assert!(parse_shard("a/2").is_err());
+        assert!(parse_shard("-1/2").is_err());
+    }
+
+    #[test]
+    fn records_round_trip_and_a_cut_line_is_skipped() {
+        let dir = std::env::temp_dir().join(format!("shoal_batch_rec_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut metrics = BTreeMap::new();
+        metrics.insert("x".into(), 0.1 + 0.2);
+        let r = RunRecord {
+            run: 3,
+            seed: 4,
+            success: true,
+            reason: "ok".into(),
+            error: None,
+            metrics,
+            simulated_s: 1.5,
+            wall_s: 0.25,
+        };
+        let path = dir.join(RUNS);
+        write_runs(&path, &[r.clone(), r.clone()]).unwrap();
+        assert_eq!(read_runs(&path).unwrap(), vec![r.clone(), r.clone()]);
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        text.push_str("{\"run\": 5, \"se");
+        std::fs::write(&path, text).unwrap();
+        assert_eq!(read_runs(&path).unwrap().len(), 2);
+        std::fs::write(&path, "{\"run\": 1}\n{}\n").unwrap();
+        let err = read_runs(&path).unwrap_err().to_string();
+        assert!(err.contains("runs.jsonl:1: not a run record"), "{err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
