@@ -111,7 +111,7 @@ fn frame(img: &mut RgbImage, x0: i32, y0: i32, title: &str) -> (i32, i32, i32, i
     let (left, right, top, bottom) = (
         x0 + 50,
         x0 + PANEL_W as i32 - 20,
-        y0 + 40,
+        y0 + 50,
         y0 + PANEL_H as i32 - 50,
     );
     let t = if text_width(title, 1) > right - x0 - 10 {
@@ -191,6 +191,7 @@ fn success_panel(img: &mut RgbImage, x0: i32, y0: i32, r: &SuccessRate) {
             r.ci95.1 * 100.0
         ),
         format!("{} run(s) stopped on an error", r.errors),
+        "histograms: green met the goal, red missed it".to_string(),
     ];
     for (i, l) in lines.iter().enumerate() {
         draw_text(
@@ -278,9 +279,16 @@ fn histogram_panel(
     ] {
         let x = to_x(v) as f32;
         vline_dashed(img, x, top as f32, bottom as f32, c);
+        // Above the plot: p50 centred on its line, one row higher than p5 (ending at its
+        // line) and p95 (starting at its line), so the three never overlap; kept in the panel.
         let w = text_width(label, 1);
-        let dy = if label == "p50" { 0 } else { 10 };
-        draw_text(img, x as i32 - w / 2, top - 12 + dy, label, 1, c);
+        let (lx, ly) = match label {
+            "p5" => (x as i32 - w - 2, top - 11),
+            "p95" => (x as i32 + 3, top - 11),
+            _ => (x as i32 - w / 2, top - 22),
+        };
+        let lx = lx.clamp(x0 + 2, x0 + PANEL_W as i32 - w - 2);
+        draw_text(img, lx, ly, label, 1, c);
     }
     // x labels at the ends and the median.
     for (v, x) in [(lo, left), (hi, right)] {
