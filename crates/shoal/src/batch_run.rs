@@ -5,12 +5,14 @@
 
 use std::collections::BTreeMap;
 use std::io::{BufRead as _, Write as _};
+use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
 use anyhow::Context as _;
 use serde::{Deserialize, Serialize};
-use shoal_sim::{NullRecorder, Sim};
+use shoal_sim::{NullRecorder, Recorder, RunSummary, Sim};
 use shoal_world::world::World;
 
 /// One line of `runs.jsonl`. Every field but `wall_s` is a function of the world file and the
@@ -127,10 +129,10 @@ pub fn world_hash(world: &World) -> anyhow::Result<String> {
     Ok(format!("{h:016x}"))
 }
 
-/// Run one Monte Carlo run of `world` with `seed` to its end. A failure to start, a step error
-/// or a failure to summarise becomes a failed record carrying the error; it never panics.
-/// `progress(steps)` is called as steps are done (with the remainder at the end, so the calls
-/// add up to the planned steps even when the run stops early).
+/// Run one Monte Carlo run of `world` with `seed` to its end. A failure to start, a step error,
+/// a failure to summarise or a panic inside the simulation becomes a failed record carrying the
+/// error; the batch goes on. `progress(steps)` is called as steps are done (with the remainder
+/// at the end, so the calls add up to the planned steps even when the run stops early).
 pub fn run_one(
     world: &World,
     run: u64,
@@ -138,9 +140,19 @@ pub fn run_one(
     planned_steps: u64,
     progress: &(dyn Fn(u64) + Sync),
 ) -> RunRecord {
-    const REPORT_EVERY: u64 = 25;
+    run_one_with(world, run, seed, planned_steps, progress, &mut NullRecorder)
+}
+
+/// [`run_one`] reporting to `recorder` (tests use one that fails).
+pub fn run_one_with(
+    world: &World,
+    run: u64,
+    seed: u64,
+    planned_steps: u64,
+    progress: &(dyn Fn(u64) + Sync),
+    recorder: &mut dyn Recorder,
+) -> RunRecord {
     let started = Instant::now();
-    let randomized = world.randomized(seed);
     let failed = |error: String, simulated_s: f64| RunRecord {
         run,
         seed,
@@ -151,30 +163,17 @@ pub fn run_one(
         simulated_s,
         wall_s: started.elapsed().as_secs_f64(),
     };
-    let mut sim = match Sim::new(&randomized) {
-        Ok(sim) => sim,
-        Err(e) => {
-            progress(planned_steps);
-            return failed(format!("cannot start the run: {e}"), 0.0);
-        }
+    let reported = AtomicU64::new(0);
+    let report = |n: u64| {
+        reported.fetch_add(n, Ordering::Relaxed);
+        progress(n);
     };
-    let mut recorder = NullRecorder;
-    let mut error = None;
-    let mut reported = 0;
-    while !sim.finished() {
-        if let Err(e) = sim.step(&mut recorder) {
-            error = Some(format!("at t = {:.2} s: {e}", sim.time()));
-            break;
-        }
-        let (step, _) = sim.progress();
-        if step >= reported + REPORT_EVERY {
-            progress(step - reported);
-            reported = step;
-        }
-    }
-    progress(planned_steps.saturating_sub(reported));
-    match sim.summary(error) {
-        Ok(s) => RunRecord {
+    let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
+        simulate(world, seed, &report, recorder)
+    }));
+    progress(planned_steps.saturating_sub(reported.load(Ordering::Relaxed)));
+    match outcome {
+        Ok(Ok(s)) => RunRecord {
             run,
             seed,
             success: s.success,
@@ -188,8 +187,47 @@ pub fn run_one(
             simulated_s: s.simulated_s,
             wall_s: started.elapsed().as_secs_f64(),
         },
-        Err(e) => failed(format!("cannot summarise the run: {e}"), sim.time()),
+        Ok(Err((error, t))) => failed(error, t),
+        Err(payload) => {
+            let message = payload
+                .downcast_ref::<&str>()
+                .map(ToString::to_string)
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            failed(
+                format!("the simulation panicked (a bug in shoal; please report it): {message}"),
+                0.0,
+            )
+        }
     }
+}
+
+/// The run itself: its summary, or why it could not give one and when.
+fn simulate(
+    world: &World,
+    seed: u64,
+    progress: &dyn Fn(u64),
+    recorder: &mut dyn Recorder,
+) -> Result<RunSummary, (String, f64)> {
+    const REPORT_EVERY: u64 = 25;
+    let randomized = world.randomized(seed);
+    let mut sim = Sim::new(&randomized).map_err(|e| (format!("cannot start the run: {e}"), 0.0))?;
+    let mut error = None;
+    let mut reported = 0;
+    while !sim.finished() {
+        if let Err(e) = sim.step(recorder) {
+            error = Some(format!("at t = {:.2} s: {e}", sim.time()));
+            break;
+        }
+        let (step, _) = sim.progress();
+        if step >= reported + REPORT_EVERY {
+            progress(step - reported);
+            reported = step;
+        }
+    }
+    progress(sim.progress().0 - reported);
+    sim.summary(error)
+        .map_err(|e| (format!("cannot summarise the run: {e}"), sim.time()))
 }
 
 /// Write one record as a JSON line.
@@ -273,6 +311,7 @@ pub fn write_manifest(dir: &Path, m: &Manifest) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shoal_sim::RecorderError;
 
     #[test]
     fn shards_partition_the_runs() {
@@ -325,5 +364,85 @@ mod tests {
         let err = read_runs(&path).unwrap_err().to_string();
         assert!(err.contains("runs.jsonl:1: not a run record"), "{err}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Refuses (or panics on) camera frame number `fail_at`, counting from 0.
+    struct Failing {
+        frames: usize,
+        fail_at: usize,
+        panic: bool,
+    }
+
+    impl Recorder for Failing {
+        fn scene(&mut self, _: &shoal_sim::SceneDescription) -> Result<(), RecorderError> {
+            Ok(())
+        }
+        fn vehicles(
+            &mut self,
+            _: f64,
+            _: &[shoal_sim::VehicleSample<'_>],
+        ) -> Result<(), RecorderError> {
+            Ok(())
+        }
+        fn camera(&mut self, _: f64, _: &shoal_sim::CameraSample<'_>) -> Result<(), RecorderError> {
+            if self.frames == self.fail_at {
+                assert!(!self.panic, "recorder panics on purpose (test)");
+                return Err(RecorderError::Backend {
+                    message: "refused on purpose (test)".into(),
+                });
+            }
+            self.frames += 1;
+            Ok(())
+        }
+        fn scalar(&mut self, _: f64, _: &str, _: f64) -> Result<(), RecorderError> {
+            Ok(())
+        }
+        fn event(
+            &mut self,
+            _: f64,
+            _: &str,
+            _: shoal_sim::EventKind,
+            _: &str,
+        ) -> Result<(), RecorderError> {
+            Ok(())
+        }
+        fn flush(&mut self) -> Result<(), RecorderError> {
+            Ok(())
+        }
+    }
+
+    /// A step error and a panic inside a run each become a failed record with the error in
+    /// words (the batch goes on), and the progress calls still add up to the planned steps.
+    #[test]
+    fn a_failing_run_becomes_a_failed_record() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let world = shoal_world::world::load_world(&root.join("worlds/docking.toml")).unwrap();
+        let planned = 4000;
+        for panic in [false, true] {
+            let done = AtomicU64::new(0);
+            let progress = |n: u64| {
+                done.fetch_add(n, Ordering::Relaxed);
+            };
+            let mut recorder = Failing {
+                frames: 0,
+                fail_at: 2,
+                panic,
+            };
+            let r = run_one_with(&world, 7, 8, planned, &progress, &mut recorder);
+            assert_eq!((r.run, r.seed, r.success), (7, 8, false));
+            let error = r.error.clone().unwrap();
+            assert!(r.reason.starts_with("stopped: "), "{}", r.reason);
+            if panic {
+                assert!(
+                    error.contains("panicked") && error.contains("on purpose (test)"),
+                    "{error}"
+                );
+            } else {
+                assert!(error.contains("refused on purpose (test)"), "{error}");
+                assert!(error.starts_with("at t = 0.2"), "{error}");
+                assert!((0.19..0.22).contains(&r.simulated_s), "{}", r.simulated_s);
+            }
+            assert_eq!(done.load(Ordering::Relaxed), planned);
+        }
     }
 }
