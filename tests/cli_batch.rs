@@ -152,6 +152,18 @@ fn batch_is_identical_at_any_thread_count_and_sharding() {
         .map(|r| r["metrics"]["lateral_error_at_mouth_m"].as_f64().unwrap())
         .collect();
     lateral.sort_by(f64::total_cmp);
+    // Each record says what was drawn, inside the table's ranges.
+    for r in &reference {
+        let v = &r["varied"];
+        assert!(v["remus.yaw_deg"].as_f64().unwrap().abs() <= 3.0, "{v}");
+        assert!(v["remus.east_m"].as_f64().unwrap().abs() <= 0.2, "{v}");
+        assert!(
+            (0.0..=0.1).contains(&v["current.speed_mps"].as_f64().unwrap()),
+            "{v}"
+        );
+        assert!(v.get("remus.roll_deg").is_none(), "roll is not varied: {v}");
+    }
+    assert_ne!(reference[0]["varied"], reference[1]["varied"]);
     assert!(lateral.windows(2).all(|w| w[0] < w[1]), "{lateral:?}");
 
     let a = json(&one.join("aggregate.json"));

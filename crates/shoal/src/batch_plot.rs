@@ -332,6 +332,7 @@ mod tests {
                 error: None,
                 metrics,
                 simulated_s: 1.0,
+                varied: BTreeMap::new(),
                 wall_s: 0.0,
             });
         }

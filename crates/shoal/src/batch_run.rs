@@ -34,6 +34,10 @@ pub struct RunRecord {
     pub metrics: BTreeMap<String, f64>,
     /// Simulated time, s.
     pub simulated_s: f64,
+    /// What `[monte_carlo]` drew for this run, by name (`World::randomized_with_draws`): the
+    /// inputs to correlate the metrics with.
+    #[serde(default)]
+    pub varied: BTreeMap<String, f64>,
     /// Wall-clock time of this run, s (the only field that varies between identical runs).
     pub wall_s: f64,
 }
@@ -153,6 +157,7 @@ pub fn run_one_with(
     recorder: &mut dyn Recorder,
 ) -> RunRecord {
     let started = Instant::now();
+    let (randomized, varied) = world.randomized_with_draws(seed);
     let failed = |error: String, simulated_s: f64| RunRecord {
         run,
         seed,
@@ -161,6 +166,7 @@ pub fn run_one_with(
         error: Some(error),
         metrics: BTreeMap::new(),
         simulated_s,
+        varied: varied.clone(),
         wall_s: started.elapsed().as_secs_f64(),
     };
     let reported = AtomicU64::new(0);
@@ -169,7 +175,7 @@ pub fn run_one_with(
         progress(n);
     };
     let outcome = std::panic::catch_unwind(AssertUnwindSafe(|| {
-        simulate(world, seed, &report, recorder)
+        simulate(&randomized, &report, recorder)
     }));
     progress(planned_steps.saturating_sub(reported.load(Ordering::Relaxed)));
     match outcome {
@@ -185,6 +191,7 @@ pub fn run_one_with(
                 .filter(|(_, v)| v.is_finite())
                 .collect(),
             simulated_s: s.simulated_s,
+            varied: varied.clone(),
             wall_s: started.elapsed().as_secs_f64(),
         },
         Ok(Err((error, t))) => failed(error, t),
@@ -205,13 +212,11 @@ pub fn run_one_with(
 /// The run itself: its summary, or why it could not give one and when.
 fn simulate(
     world: &World,
-    seed: u64,
     progress: &dyn Fn(u64),
     recorder: &mut dyn Recorder,
 ) -> Result<RunSummary, (String, f64)> {
     const REPORT_EVERY: u64 = 25;
-    let randomized = world.randomized(seed);
-    let mut sim = Sim::new(&randomized).map_err(|e| (format!("cannot start the run: {e}"), 0.0))?;
+    let mut sim = Sim::new(world).map_err(|e| (format!("cannot start the run: {e}"), 0.0))?;
     let mut error = None;
     let mut reported = 0;
     while !sim.finished() {
@@ -351,6 +356,7 @@ mod tests {
             error: None,
             metrics,
             simulated_s: 1.5,
+            varied: BTreeMap::new(),
             wall_s: 0.25,
         };
         let path = dir.join(RUNS);

@@ -10,8 +10,9 @@
 //! - `batch.json`: the batch's identity (world, a hash of the world and vehicle files, base seed,
 //!   runs, shard), written first;
 //! - `runs.jsonl`: one [`batch_run::RunRecord`] per line — run, seed, success, reason, error,
-//!   metrics, simulated_s, wall_s. Lines are appended and flushed as runs finish, so a killed
-//!   batch keeps its finished runs; at the end the file is rewritten in run order;
+//!   metrics, simulated_s, varied (what `[monte_carlo]` drew), wall_s. Lines are appended and
+//!   flushed as runs finish, so a killed batch keeps its finished runs; at the end the file is
+//!   rewritten in run order;
 //! - `aggregate.json`: runs, successes, success rate with its Wilson 95 % interval, and for every
 //!   metric count, mean, min, p5, p50, p95, max;
 //! - `batch.png`: the success rate and a histogram per metric.

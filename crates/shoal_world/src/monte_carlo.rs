@@ -23,6 +23,8 @@
 //! added or set to zero. The perturbations are uniform: AUV trials usually quote their initial
 //! offsets as bounds, not as standard deviations.
 
+use std::collections::BTreeMap;
+
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng, rngs::Xoshiro256PlusPlus};
 use serde::Deserialize;
@@ -240,7 +242,17 @@ impl World {
     /// world and seed give the same copy on any machine and at any thread count.
     #[must_use]
     pub fn randomized(&self, seed: u64) -> World {
+        self.randomized_with_draws(seed).0
+    }
+
+    /// [`World::randomized`] and what was drawn, by name, for the keys the table varies:
+    /// `VEHICLE.north_m`, `.east_m`, `.down_m` (offsets), `.roll_deg`, `.pitch_deg`, `.yaw_deg`
+    /// (added to the Euler angles), `.surge_mps` (added to u); `current.speed_mps`,
+    /// `current.direction_deg`, `current.down_mps` (the current itself).
+    #[must_use]
+    pub fn randomized_with_draws(&self, seed: u64) -> (World, BTreeMap<String, f64>) {
         let mut w = self.clone();
+        let mut draws = BTreeMap::new();
         w.simulation.seed = seed;
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ STREAM_KEY);
         for s in &self.monte_carlo.vehicles {
@@ -256,6 +268,19 @@ impl World {
             let Some(v) = w.vehicles.get_mut(s.vehicle) else {
                 continue;
             };
+            for (key, spread, value) in [
+                ("north_m", s.position_m.x, dp.x),
+                ("east_m", s.position_m.y, dp.y),
+                ("down_m", s.position_m.z, dp.z),
+                ("roll_deg", s.roll_rad, d_roll.to_degrees()),
+                ("pitch_deg", s.pitch_rad, d_pitch.to_degrees()),
+                ("yaw_deg", s.yaw_rad, d_yaw.to_degrees()),
+                ("surge_mps", s.surge_mps, d_surge),
+            ] {
+                if spread > 0.0 {
+                    draws.insert(format!("{}.{key}", v.name), value);
+                }
+            }
             v.world_from_body.translation.vector += dp;
             if d_roll != 0.0 || d_pitch != 0.0 || d_yaw != 0.0 {
                 let (roll, pitch, yaw) = v.world_from_body.rotation.euler_angles();
@@ -268,13 +293,16 @@ impl World {
             let speed = between(&mut rng, c.speed_mps);
             let direction = between(&mut rng, c.direction_rad);
             let down = between(&mut rng, c.down_mps);
+            draws.insert("current.speed_mps".into(), speed);
+            draws.insert("current.direction_deg".into(), direction.to_degrees());
+            draws.insert("current.down_mps".into(), down);
             w.current = Current::Constant(Vector3::new(
                 speed * direction.cos(),
                 speed * direction.sin(),
                 down,
             ));
         }
-        w
+        (w, draws)
     }
 }
 
@@ -332,6 +360,23 @@ mod tests {
         assert_eq!(a.current, b.current);
         assert_ne!(a.vehicles[0].world_from_body, c.vehicles[0].world_from_body);
         assert_ne!(a.current, c.current);
+        // The draws say what changed.
+        let (a2, draws) = w.randomized_with_draws(5);
+        assert_eq!(
+            a2.vehicles[0].world_from_body,
+            a.vehicles[0].world_from_body
+        );
+        let d = a.vehicles[0].world_from_body.translation.vector
+            - w.vehicles[0].world_from_body.translation.vector;
+        assert!((draws["remus.north_m"] - d.x).abs() < 1e-12);
+        assert!((draws["remus.down_m"] - d.z).abs() < 1e-12);
+        assert!((draws["remus.surge_mps"] - (a.vehicles[0].nu[0] - 1.0)).abs() < 1e-12);
+        assert!(!draws.contains_key("remus.roll_deg"), "roll is not varied");
+        let Current::Constant(v) = a.current else {
+            panic!("not constant")
+        };
+        assert!((draws["current.speed_mps"] - v.xy().norm()).abs() < 1e-12);
+        assert_eq!(draws.len(), 8, "{draws:?}");
         // The base world is untouched.
         assert_eq!(w.simulation.seed, 3);
     }
