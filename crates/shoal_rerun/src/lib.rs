@@ -4,15 +4,20 @@
 //!
 //! Layout of a recording (entity paths; the world is NED, logged with `ViewCoordinates::FRD`,
 //! i.e. x north = forward, y east = right, z down; cameras use rerun's default RDF = OpenCV):
-//! - `world/seabed` — a grid at the sea-floor depth
+//! - `world/seabed` — a grid at the sea-floor depth, or `world/depth_grid` a little under the
+//!   deepest vehicle or station when the world gives no sea floor (a depth reference); both labelled
 //! - `world/vehicles/<name>` — `Transform3D` world_from_body at each step; children `hull`
 //!   (ellipsoid), `lights/beams` (coloured by wavelength), `lights/wing_lights` (real and virtual),
-//!   and one child per camera with its `Pinhole`, and `image` with the overlays `image/detected_lines`,
-//!   `image/crossings`, `image/wing_lights`, `image/reprojected`
+//!   and one child per camera with its `Pinhole` and `image` (JPEG by default, downscaled, see
+//!   [`RerunOptions`]) with the overlays `image/overlay/detected_lines`, `…/crossings`,
+//!   `…/wing_lights` and `…/reprojected`
 //! - `world/station` — the docking station, its funnel and lights
 //! - `world/trajectories/<name>/truth` and `…/estimate` — line strips
 //! - `plots/<path>` — every scalar (`Scalars`) on the `sim_time` timeline
 //! - `events` — a text log of track losses, safe mode, aborts, retries, captures, rim contacts
+//!
+//! The default blueprint puts the 3D world and the event log beside the camera views and the
+//! plots (tabs by unit: metres, degrees, fin commands, all), on the `sim_time` timeline.
 
 mod colour;
 mod reader;
@@ -20,4 +25,6 @@ mod recorder;
 
 pub use colour::wavelength_to_srgb;
 pub use reader::{RecordingSummary, read_rrd};
-pub use recorder::{RecorderReadError, RerunOptions, RerunRecorder, RerunSinkError, SIM_TIMELINE};
+pub use recorder::{
+    ImageEncoding, RecorderReadError, RerunOptions, RerunRecorder, RerunSinkError, SIM_TIMELINE,
+};

@@ -1,5 +1,6 @@
 //! Reading a recording back (tests and tools): which entities it holds, how many timed rows each
-//! has on the simulation timeline, and the values of every scalar. Uses rerun's own decoder.
+//! has on the simulation timeline, the values of every scalar, and the size of every encoded
+//! (JPEG/PNG) camera image, each fully decoded. Uses rerun's own decoder.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -16,6 +17,9 @@ pub struct RecordingSummary {
     pub timed_rows: BTreeMap<String, usize>,
     /// `(t, value)` of every scalar logged under `plots/…`, keyed by the path after `plots/`.
     pub scalars: BTreeMap<String, Vec<(f64, f64)>>,
+    /// `(t, width, height)` of every encoded image (`EncodedImage`), per entity, after decoding
+    /// it in full.
+    pub encoded_images: BTreeMap<String, Vec<(f64, u32, u32)>>,
 }
 
 /// Decode an `.rrd` stream.
@@ -27,6 +31,7 @@ pub fn read_rrd(reader: &mut dyn std::io::Read) -> Result<RecordingSummary, Reco
     })?;
     let timeline = TimelineName::from_static_str(SIM_TIMELINE);
     let scalar_id = rerun::Scalars::descriptor_scalars().component;
+    let blob_id = rerun::EncodedImage::descriptor_blob().component;
     let mut out = RecordingSummary::default();
     for (id, store) in &stores {
         if !id.is_recording() {
@@ -49,10 +54,28 @@ pub fn read_rrd(reader: &mut dyn std::io::Read) -> Result<RecordingSummary, Reco
                     }
                 }
             }
+            let blobs = chunk.iter_component::<rerun::components::Blob>(blob_id);
+            let mut images = Vec::new();
+            for (t, batch) in times.times_raw().iter().zip(blobs) {
+                for blob in batch.iter() {
+                    let bytes: &[u8] = &blob.0.0;
+                    let decoded =
+                        image::load_from_memory(bytes).map_err(|e| RecorderReadError {
+                            message: format!("{path}: image at t = {t} ns: {e}"),
+                        })?;
+                    images.push((*t as f64 * 1e-9, decoded.width(), decoded.height()));
+                }
+            }
+            if !images.is_empty() {
+                out.encoded_images.entry(path).or_default().extend(images);
+            }
         }
     }
     for series in out.scalars.values_mut() {
         series.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    for images in out.encoded_images.values_mut() {
+        images.sort_by(|a, b| a.0.total_cmp(&b.0));
     }
     Ok(out)
 }

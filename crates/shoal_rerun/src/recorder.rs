@@ -41,28 +41,49 @@ pub struct RecorderReadError {
     pub message: String,
 }
 
+/// How camera images are stored in the recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ImageEncoding {
+    /// Raw RGB8, lossless (rerun compresses the chunks with LZ4).
+    Raw,
+    /// JPEG at this quality (1–100): several times smaller than raw and cheaper to write.
+    Jpeg { quality: u8 },
+}
+
 /// What to record and how finely.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RerunOptions {
-    /// Camera images are downscaled by this integer factor (1 = full resolution).
+    /// Camera images are downscaled by this integer factor (1 = full resolution), averaging
+    /// each factor × factor block of pixels.
     pub image_downscale: u32,
+    /// How images are stored.
+    pub image_encoding: ImageEncoding,
+    /// Log a camera's image (and its overlays) at most this often, seconds of simulation time;
+    /// 0 logs every frame the camera takes.
+    pub image_interval_s: f64,
     /// Trajectory strips are re-logged at most this often, seconds of simulation time.
     pub trajectory_interval_s: f64,
     /// At most this many points per trajectory strip (older points are decimated).
     pub trajectory_max_points: usize,
-    /// Seabed grid: half extent and spacing, metres.
+    /// Seabed grid (at the sea-floor depth when the world gives one, otherwise a depth reference
+    /// `depth_grid_below_m` under the deepest vehicle or station at the start): least half
+    /// extent and spacing, metres. The grid is centred on the scene and grows to cover it.
     pub seabed_half_extent_m: f64,
     pub seabed_spacing_m: f64,
+    pub depth_grid_below_m: f64,
 }
 
 impl Default for RerunOptions {
     fn default() -> Self {
         Self {
             image_downscale: 4,
+            image_encoding: ImageEncoding::Jpeg { quality: 85 },
+            image_interval_s: 0.0,
             trajectory_interval_s: 1.0,
             trajectory_max_points: 2000,
-            seabed_half_extent_m: 100.0,
-            seabed_spacing_m: 10.0,
+            seabed_half_extent_m: 20.0,
+            seabed_spacing_m: 2.0,
+            depth_grid_below_m: 2.0,
         }
     }
 }
@@ -81,6 +102,19 @@ pub struct RerunRecorder {
     tracks: HashMap<String, Track>,
     /// Size of each camera's full image, to scale overlays.
     camera_sizes: HashMap<(String, String), (u32, u32)>,
+    /// Time of each camera's last logged image.
+    last_image_t: HashMap<(String, String), f64>,
+    /// The grid is drawn at the first vehicle sample, around the vehicles and these points
+    /// (stations); `None` once drawn.
+    pending_grid: Option<PendingGrid>,
+}
+
+/// What the seabed grid needs from the scene.
+#[derive(Debug, Clone)]
+struct PendingGrid {
+    seabed_depth_m: Option<f64>,
+    /// North, east, down of the stations.
+    anchors: Vec<[f64; 3]>,
 }
 
 impl std::fmt::Debug for RerunRecorder {
@@ -178,6 +212,8 @@ impl RerunRecorder {
             options,
             tracks: HashMap::new(),
             camera_sizes: HashMap::new(),
+            last_image_t: HashMap::new(),
+            pending_grid: None,
         }
     }
 
@@ -237,53 +273,145 @@ impl RerunRecorder {
         Ok(())
     }
 
-    fn log_seabed(&self, depth: f64) -> Result<(), RecorderError> {
-        let h = self.options.seabed_half_extent_m;
+    /// The grid around `points` (north, east, down): at the sea floor if known, else a depth
+    /// reference under the deepest point.
+    fn log_seabed(&self, grid: &PendingGrid, points: &[[f64; 3]]) -> Result<(), RecorderError> {
         let step = self.options.seabed_spacing_m.max(0.1);
-        let n = (2.0 * h / step).round() as i64;
+        let n = points.len().max(1) as f64;
+        let centre = [
+            points.iter().map(|p| p[0]).sum::<f64>() / n,
+            points.iter().map(|p| p[1]).sum::<f64>() / n,
+        ];
+        let spread = points
+            .iter()
+            .map(|p| (p[0] - centre[0]).abs().max((p[1] - centre[1]).abs()))
+            .fold(0.0, f64::max);
+        let half =
+            (self.options.seabed_half_extent_m.max(spread + 2.0 * step) / step).ceil() * step;
+        let (cx, cy) = (
+            (centre[0] / step).round() * step,
+            (centre[1] / step).round() * step,
+        );
+        let (depth, path, label) = if let Some(d) = grid.seabed_depth_m {
+            (d, "world/seabed", format!("sea floor {d:.0} m"))
+        } else {
+            let deepest = points.iter().map(|p| p[2]).fold(0.0, f64::max);
+            let d = deepest + self.options.depth_grid_below_m;
+            (d, "world/depth_grid", format!("depth {d:.0} m"))
+        };
+        let k = (2.0 * half / step).round() as i64;
         let z = depth as f32;
+        let (x0, x1, y0, y1) = (
+            (cx - half) as f32,
+            (cx + half) as f32,
+            (cy - half) as f32,
+            (cy + half) as f32,
+        );
         let mut strips = Vec::new();
-        for i in 0..=n {
-            let c = (-h + i as f64 * step) as f32;
-            strips.push(vec![[c, -h as f32, z], [c, h as f32, z]]);
-            strips.push(vec![[-h as f32, c, z], [h as f32, c, z]]);
+        for i in 0..=k {
+            let c = i as f64 * step - half;
+            strips.push(vec![[(cx + c) as f32, y0, z], [(cx + c) as f32, y1, z]]);
+            strips.push(vec![[x0, (cy + c) as f32, z], [x1, (cy + c) as f32, z]]);
         }
         self.rec
             .log_static(
-                "world/seabed",
+                path,
                 &rerun::LineStrips3D::new(strips)
                     .with_colors([rerun::Color::from_rgb(90, 80, 60)])
-                    .with_radii([0.02_f32]),
+                    .with_radii([0.01_f32]),
+            )
+            .map_err(backend)?;
+        self.rec
+            .log_static(
+                format!("{path}/label"),
+                &rerun::Points3D::new([[x0, y0, z]])
+                    .with_labels([label])
+                    .with_radii([0.05_f32]),
             )
             .map_err(backend)
     }
 
+    /// The default layout: the 3D world (with the event log under it) beside the camera views
+    /// and the plots, grouped by unit so that each plot has one scale.
     fn blueprint(scene: &SceneDescription) -> rerun::blueprint::Blueprint {
+        use rerun::blueprint::components::PanelState;
         use rerun::blueprint::{
-            Blueprint, ContainerLike, Horizontal, Spatial2DView, Spatial3DView, Tabs,
-            TimeSeriesView, Vertical,
+            Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView,
+            Spatial3DView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
         };
         let cameras: Vec<ContainerLike> = scene
             .vehicles
             .iter()
             .flat_map(|v| {
                 v.cameras.iter().map(move |c| {
-                    Spatial2DView::new(format!("{} {}", v.name, c.name))
+                    let title = if c.name.starts_with(&v.name) {
+                        c.name.clone()
+                    } else {
+                        format!("{} {}", v.name, c.name)
+                    };
+                    Spatial2DView::new(title)
                         .with_origin(format!("world/vehicles/{}/{}", v.name, c.name))
                         .into()
                 })
             })
             .collect();
-        let right: Vec<ContainerLike> = vec![
-            Tabs::new(cameras).into(),
-            TimeSeriesView::new("errors and commands")
+        let per_vehicle = |names: &[&str]| -> Vec<String> {
+            scene
+                .vehicles
+                .iter()
+                .flat_map(|v| {
+                    names
+                        .iter()
+                        .map(move |n| format!("+ $origin/vehicles/{}/{n}", v.name))
+                })
+                .collect()
+        };
+        let metres = per_vehicle(&[
+            "estimate_translation_error_m",
+            "docking_lateral_error_m",
+            "track_position_sigma_m",
+            "formation_range_error_m",
+        ]);
+        let degrees = per_vehicle(&[
+            "estimate_rotation_error_deg",
+            "docking_heading_error_deg",
+            "formation_bearing_error_deg",
+        ]);
+        let fins: Vec<String> = scene
+            .vehicles
+            .iter()
+            .flat_map(|v| {
+                [
+                    format!("+ $origin/{}/commands/**", v.name),
+                    format!("- $origin/{}/commands/propeller_rpm", v.name),
+                ]
+            })
+            .collect();
+        let plots = Tabs::new([
+            TimeSeriesView::new("errors [m]")
                 .with_origin("plots")
+                .with_contents(metres)
                 .into(),
-        ];
-        Blueprint::new(Horizontal::new([
+            TimeSeriesView::new("errors [°]")
+                .with_origin("plots")
+                .with_contents(degrees)
+                .into(),
+            TimeSeriesView::new("fin commands [°]")
+                .with_origin("plots")
+                .with_contents(fins)
+                .into(),
+            TimeSeriesView::new("all plots").with_origin("plots").into(),
+        ]);
+        let left = Vertical::new([
             Spatial3DView::new("world").with_origin("world").into(),
-            Vertical::new(right).into(),
-        ]))
+            TextLogView::new("events").with_origin("events").into(),
+        ])
+        .with_row_shares([0.8, 0.2]);
+        let right = Vertical::new([Tabs::new(cameras).into(), plots.into()]);
+        Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([0.5, 0.5]))
+            .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+            .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+            .with_time_panel(TimePanel::new().with_timeline(SIM_TIMELINE))
     }
 
     fn log_trajectory(
@@ -315,15 +443,45 @@ impl RerunRecorder {
     }
 }
 
-fn downscale(image: &RgbImage, factor: u32) -> RgbImage {
+/// The image downscaled by `factor`, each output pixel the rounded mean of a `factor` × `factor`
+/// block (a remainder of fewer than `factor` columns or rows is dropped), or `None` when the factor
+/// is 1. Written by hand: on the raw bytes with integer sums it is several times cheaper than
+/// `image::imageops::thumbnail`'s generic per-pixel path (measured by benches/recording_cost.rs),
+/// and recording must stay a small share of the loop.
+fn downscale(image: &RgbImage, factor: u32) -> Option<RgbImage> {
     if factor <= 1 {
-        return image.clone();
+        return None;
     }
-    let (w, h) = (
-        (image.width() / factor).max(1),
-        (image.height() / factor).max(1),
-    );
-    image::imageops::resize(image, w, h, image::imageops::FilterType::Triangle)
+    let f = factor as usize;
+    let (w, h) = (image.width() as usize / f, image.height() as usize / f);
+    if w == 0 || h == 0 {
+        return Some(image::imageops::thumbnail(
+            image,
+            (image.width() / factor).max(1),
+            (image.height() / factor).max(1),
+        ));
+    }
+    let src = image.as_raw();
+    let stride = image.width() as usize * 3;
+    let area = (f * f) as u32;
+    let mut out = vec![0_u8; w * h * 3];
+    let mut acc = vec![0_u32; w * 3];
+    for (oy, out_row) in out.chunks_exact_mut(w * 3).enumerate() {
+        acc.fill(0);
+        for row in src[oy * f * stride..(oy * f + f) * stride].chunks_exact(stride) {
+            for (a, block) in acc.chunks_exact_mut(3).zip(row.chunks_exact(f * 3)) {
+                for px in block.chunks_exact(3) {
+                    a[0] += u32::from(px[0]);
+                    a[1] += u32::from(px[1]);
+                    a[2] += u32::from(px[2]);
+                }
+            }
+        }
+        for (o, a) in out_row.iter_mut().zip(&acc) {
+            *o = ((a + area / 2) / area) as u8;
+        }
+    }
+    RgbImage::from_raw(w as u32, h as u32, out)
 }
 
 /// OpenCV pixel (centre of the top-left pixel at 0,0) to rerun image coordinates (its corner at
@@ -346,9 +504,17 @@ impl Recorder for RerunRecorder {
         self.rec
             .log_static("world", &rerun::ViewCoordinates::FRD())
             .map_err(backend)?;
-        if let Some(depth) = scene.seabed_depth_m {
-            self.log_seabed(depth)?;
-        }
+        self.pending_grid = Some(PendingGrid {
+            seabed_depth_m: scene.seabed_depth_m,
+            anchors: scene
+                .station
+                .iter()
+                .map(|st| {
+                    let t = st.world_from_station.translation.vector;
+                    [t.x, t.y, t.z]
+                })
+                .collect(),
+        });
         let scale = f64::from(self.options.image_downscale);
         for v in &scene.vehicles {
             let base = format!("world/vehicles/{}", v.name);
@@ -429,6 +595,14 @@ impl Recorder for RerunRecorder {
 
     fn vehicles(&mut self, t: f64, samples: &[VehicleSample<'_>]) -> Result<(), RecorderError> {
         self.set_time(t);
+        if let Some(grid) = self.pending_grid.take() {
+            let mut points = grid.anchors.clone();
+            points.extend(samples.iter().map(|s| {
+                let p = s.world_from_body.translation.vector;
+                [p.x, p.y, p.z]
+            }));
+            self.log_seabed(&grid, &points)?;
+        }
         for s in samples {
             self.rec
                 .log(
@@ -475,18 +649,47 @@ impl Recorder for RerunRecorder {
                 ),
             });
         };
-        let factor = self.options.image_downscale;
-        let small = downscale(sample.image, factor);
+        if self.options.image_interval_s > 0.0 {
+            // Half a physics step of slack, so an interval equal to the camera period keeps all.
+            let due = self
+                .last_image_t
+                .get(&key)
+                .is_none_or(|last| t - last >= self.options.image_interval_s * (1.0 - 1e-6));
+            if !due {
+                return Ok(());
+            }
+            self.last_image_t.insert(key, t);
+        }
+        let small = downscale(sample.image, self.options.image_downscale);
+        let image = small.as_ref().unwrap_or(sample.image);
         // The effective scale from full-resolution pixels to the logged image.
-        let scale = f64::from(full_w) / f64::from(small.width());
+        let scale = f64::from(full_w) / f64::from(image.width());
         let base = format!("world/vehicles/{}/{}/image", sample.vehicle, sample.camera);
-        let (w, h) = small.dimensions();
-        self.rec
-            .log(
-                base.as_str(),
-                &rerun::Image::from_rgb24(small.into_raw(), [w, h]),
-            )
-            .map_err(backend)?;
+        let (w, h) = image.dimensions();
+        match self.options.image_encoding {
+            ImageEncoding::Raw => {
+                let raw = small.unwrap_or_else(|| sample.image.clone()).into_raw();
+                self.rec
+                    .log(base.as_str(), &rerun::Image::from_rgb24(raw, [w, h]))
+                    .map_err(backend)?;
+            }
+            ImageEncoding::Jpeg { quality } => {
+                let mut jpeg = Vec::with_capacity((w * h) as usize / 4);
+                image::codecs::jpeg::JpegEncoder::new_with_quality(
+                    &mut jpeg,
+                    quality.clamp(1, 100),
+                )
+                .encode_image(image)
+                .map_err(backend)?;
+                self.rec
+                    .log(
+                        base.as_str(),
+                        &rerun::EncodedImage::new(jpeg)
+                            .with_media_type(rerun::components::MediaType::JPEG),
+                    )
+                    .map_err(backend)?;
+            }
+        }
         let overlay = format!("{base}/overlay");
         match &sample.detection {
             None => {
@@ -576,5 +779,34 @@ impl Drop for RerunRecorder {
     fn drop(&mut self) {
         // Best effort: a recording stopped by an error or a signal still ends complete.
         let _ = self.rec.flush_blocking();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Downscaling by 4 averages each 4×4 block: a picture of 4×4 blocks of constant colour
+    /// becomes one pixel per block with that colour; factor 1 leaves the image as it is; a block
+    /// of 0s and 255s averages to the rounded mean; an image smaller than the factor gives 1×1.
+    #[test]
+    fn downscale_averages_blocks() {
+        let colour = |bx: u32, by: u32| image::Rgb([(bx * 40) as u8, (by * 60) as u8, 200]);
+        let big = RgbImage::from_fn(16, 8, |x, y| colour(x / 4, y / 4));
+        let small = downscale(&big, 4).unwrap_or_else(|| big.clone());
+        assert_eq!(small.dimensions(), (4, 2));
+        for (x, y, p) in small.enumerate_pixels() {
+            assert_eq!(*p, colour(x, y), "({x}, {y})");
+        }
+        assert!(downscale(&big, 1).is_none());
+        // 6 of 16 pixels at 255: mean 95.6 → 96 (rounded, not truncated).
+        let mixed = RgbImage::from_fn(4, 4, |x, y| {
+            let v = if y * 4 + x < 6 { 255 } else { 0 };
+            image::Rgb([v, 0, 255 - v])
+        });
+        let one = downscale(&mixed, 4).unwrap();
+        assert_eq!(one.dimensions(), (1, 1));
+        assert_eq!(one.get_pixel(0, 0).0, [96, 0, 159]);
+        assert_eq!(downscale(&mixed, 8).unwrap().dimensions(), (1, 1));
     }
 }

@@ -1,5 +1,6 @@
 //! A recording written by [`RerunRecorder`] reads back with rerun's own decoder: the expected
-//! entity paths exist, every camera frame is there, and scalars keep their values and times.
+//! entity paths exist, every camera frame is there (JPEG frames decode, at the downscaled size;
+//! a longer image interval keeps only the frames due), and scalars keep their values and times.
 
 #![allow(clippy::unwrap_used)]
 
@@ -7,7 +8,7 @@ use image::RgbImage;
 use nalgebra::{Point2, Translation3, UnitQuaternion};
 use shoal_math::pattern::PatternGeometry;
 use shoal_math::{Camera, Intrinsics, Pose};
-use shoal_rerun::{RerunOptions, RerunRecorder, read_rrd};
+use shoal_rerun::{ImageEncoding, RerunOptions, RerunRecorder, read_rrd};
 use shoal_sim::recorder::{
     CameraDescription, CameraSample, DetectionOverlay, EventKind, HullShape, LightsDescription,
     Recorder, SceneDescription, StationDescription, VehicleDescription, VehicleSample,
@@ -123,6 +124,15 @@ fn recording_reads_back() {
         summary.timed_rows.get("world/vehicles/auv/nose/image"),
         Some(&(frames as usize))
     );
+    // The default JPEG frames decode in full, at 320×240 / 2.
+    let images = &summary.encoded_images["world/vehicles/auv/nose/image"];
+    assert_eq!(images.len(), frames as usize);
+    for (i, &(t, w, h)) in images.iter().enumerate() {
+        assert!(
+            (t - i as f64 * 0.1).abs() < 1e-9 && (w, h) == (160, 120),
+            "{t} {w}×{h}"
+        );
+    }
     assert_eq!(summary.timed_rows.get("world/vehicles/auv"), Some(&101));
     let series = &summary.scalars["auv/range_error_m"];
     assert_eq!(series.len(), 101);
@@ -145,4 +155,40 @@ fn unknown_camera_is_a_protocol_error() {
         detection: None,
     };
     assert!(rec.camera(0.0, &sample).is_err());
+}
+
+/// Raw images with a 0.25 s image interval: of frames at 0, 0.1, …, 0.6 s only those at 0, 0.3
+/// and 0.6 s are logged (each at least 0.25 s after the previous one logged), none of them encoded.
+#[test]
+fn image_interval_keeps_only_the_frames_due() {
+    let path =
+        std::env::temp_dir().join(format!("shoal_rerun_interval_{}.rrd", std::process::id()));
+    let options = RerunOptions {
+        image_downscale: 1,
+        image_encoding: ImageEncoding::Raw,
+        image_interval_s: 0.25,
+        ..RerunOptions::default()
+    };
+    {
+        let mut rec = RerunRecorder::to_file(&path, "interval", options).unwrap();
+        rec.scene(&scene()).unwrap();
+        let image = RgbImage::from_pixel(320, 240, image::Rgb([10, 20, 40]));
+        for f in 0..7 {
+            let sample = CameraSample {
+                vehicle: "auv",
+                camera: "nose",
+                image: &image,
+                detection: None,
+            };
+            rec.camera(f64::from(f) * 0.1, &sample).unwrap();
+        }
+        rec.flush().unwrap();
+    }
+    let summary = read_rrd(&mut std::fs::File::open(&path).unwrap()).unwrap();
+    std::fs::remove_file(&path).ok();
+    assert_eq!(
+        summary.timed_rows.get("world/vehicles/auv/nose/image"),
+        Some(&3)
+    );
+    assert!(summary.encoded_images.is_empty());
 }
