@@ -59,7 +59,7 @@ fn docking_world_runs_closed_loop() {
     let mut lines = csv.lines();
     let header = lines.next().unwrap();
     assert!(header.starts_with(
-        "t,vehicle,x,y,z,roll_deg,pitch_deg,yaw_deg,u,v,w,p,q,r,phase,track_state,est_station_n"
+        "t,vehicle,x,y,z,roll_deg,pitch_deg,yaw_deg,u,v,w,p,q,r,phase,track_state,est_target_n"
     ));
     assert!(header.contains("propeller_rpm_cmd") && header.contains("dock_dock"));
     let rows: Vec<&str> = lines.collect();

@@ -175,6 +175,12 @@ pub trait Recorder {
     ) -> Result<(), RecorderError>;
     /// Make everything recorded so far durable (called at the end and on early stops).
     fn flush(&mut self) -> Result<(), RecorderError>;
+
+    /// Whether [`Recorder::camera`] should be called at all (the loop skips building images
+    /// for a recorder that throws them away).
+    fn wants_images(&self) -> bool {
+        true
+    }
 }
 
 /// Records nothing.
@@ -197,6 +203,10 @@ impl Recorder for NullRecorder {
     fn event(&mut self, _: f64, _: &str, _: EventKind, _: &str) -> Result<(), RecorderError> {
         Ok(())
     }
+    fn wants_images(&self) -> bool {
+        false
+    }
+
     fn flush(&mut self) -> Result<(), RecorderError> {
         Ok(())
     }

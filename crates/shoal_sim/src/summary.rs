@@ -158,6 +158,221 @@ impl crate::Sim<'_> {
 }
 
 impl crate::Sim<'_> {
-    /// Formation figures and verdicts of every follower.
-    fn formation_summary(&self, _s: &mut RunSummary) {}
+    /// Formation figures and verdicts of every follower; the worst link under plain names.
+    #[allow(clippy::too_many_lines)] // one figure after another
+    fn formation_summary(&self, s: &mut RunSummary) {
+        let followers = self.formation_metrics();
+        if followers.is_empty() {
+            return;
+        }
+        let world = self.world();
+        let goal = world.goal.as_ref();
+        let mut worst: BTreeMap<&str, f64> = BTreeMap::new();
+        let mut put_worst = |k: &'static str, v: f64, smaller_is_worse: bool| {
+            let e = worst.entry(k).or_insert(v);
+            if (smaller_is_worse && v < *e) || (!smaller_is_worse && v > *e) {
+                *e = v;
+            }
+        };
+        for f in &followers {
+            let mut links_json = Vec::new();
+            let mut parts = Vec::new();
+            for l in &f.links {
+                let avail = f64::from(l.detections) / f64::from(l.frames.max(1));
+                let rr = l.range_rms_straight_m;
+                let br = l.bearing_rms_straight_rad.map(f64::to_degrees);
+                let rt = l.range_rms_turn_m;
+                let reacq: Vec<Option<f64>> = l.reacquisition_s.clone();
+                let reacq_max = reacq
+                    .iter()
+                    .map(|r| r.unwrap_or(f64::INFINITY))
+                    .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
+                let key = |k: &str| format!("{}.{}.{k}", f.vehicle, l.target);
+                for (k, v) in [
+                    ("range_rms_straight_m", rr),
+                    ("bearing_rms_straight_deg", br),
+                    ("range_rms_turn_m", rt),
+                    ("longest_track_gap_s", Some(l.longest_gap_s)),
+                    ("estimator_availability", Some(avail)),
+                    ("reacquisition_max_s", reacq_max),
+                ] {
+                    if let Some(v) = v {
+                        s.metrics.insert(key(k), v);
+                    }
+                }
+                if let Some(v) = rr {
+                    put_worst("range_rms_straight_m", v, false);
+                }
+                if let Some(v) = br {
+                    put_worst("bearing_rms_straight_deg", v, false);
+                }
+                if let Some(v) = rt {
+                    put_worst("range_rms_turn_m", v, false);
+                }
+                put_worst("longest_track_gap_s", l.longest_gap_s, false);
+                put_worst("estimator_availability", avail, true);
+                if let Some(v) = reacq_max {
+                    put_worst("reacquisition_max_s", v, false);
+                }
+                let fail = |s: &mut RunSummary, msg: String| {
+                    s.success = false;
+                    s.reasons.push(msg);
+                };
+                let who = format!("{} behind {}", f.vehicle, l.target);
+                if let Some(limit) = goal.and_then(|g| g.max_range_rms_m) {
+                    match rr {
+                        Some(v) if v <= limit => {}
+                        Some(v) => fail(
+                            s,
+                            format!("{who}: range RMS on straight legs {v:.3} m > {limit} m"),
+                        ),
+                        None => fail(
+                            s,
+                            format!("{who}: no straight-leg samples to judge the range RMS"),
+                        ),
+                    }
+                }
+                if let (Some(limit), Some(v)) = (goal.and_then(|g| g.max_bearing_rms_rad), br)
+                    && v > limit.to_degrees()
+                {
+                    fail(
+                        s,
+                        format!(
+                            "{who}: bearing RMS on straight legs {v:.2}° > {:.1}°",
+                            limit.to_degrees()
+                        ),
+                    );
+                }
+                if let (Some(limit), Some(v)) = (goal.and_then(|g| g.max_range_rms_turn_m), rt)
+                    && v > limit
+                {
+                    fail(
+                        s,
+                        format!("{who}: range RMS through turns {v:.3} m > {limit} m"),
+                    );
+                }
+                if let Some(limit) = goal.and_then(|g| g.max_track_loss_s)
+                    && l.longest_gap_s > limit
+                {
+                    fail(
+                        s,
+                        format!("{who}: no pose for {:.2} s > {limit} s", l.longest_gap_s),
+                    );
+                }
+                if let (Some(limit), Some(v)) =
+                    (goal.and_then(|g| g.max_reacquisition_s), reacq_max)
+                    && v > limit
+                {
+                    fail(
+                        s,
+                        format!(
+                            "{who}: re-acquired {v:.2} s after the occlusion ended > {limit} s"
+                        ),
+                    );
+                }
+                links_json.push(serde_json::json!({
+                    "target": l.target,
+                    "range_rms_straight_m": rr,
+                    "bearing_rms_straight_deg": br,
+                    "range_rms_turn_m": rt,
+                    "range_error_max_m": l.range_error_max_m,
+                    "frames": l.frames,
+                    "frames_with_pose": l.detections,
+                    "estimator_availability": avail,
+                    "longest_track_gap_s": l.longest_gap_s,
+                    "reacquisition_s": reacq,
+                }));
+                parts.push(format!(
+                    "behind {}: range RMS {} straight, {} in turns, bearing RMS {} straight, longest gap {:.2} s, availability {:.0} %",
+                    l.target,
+                    rr.map_or("n/a".into(), |v| format!("{v:.3} m")),
+                    rt.map_or("n/a".into(), |v| format!("{v:.3} m")),
+                    br.map_or("n/a".into(), |v| format!("{v:.2}°")),
+                    l.longest_gap_s,
+                    avail * 100.0
+                ));
+            }
+            if let Some(a) = f.amplification {
+                s.metrics.insert(format!("{}.amplification", f.vehicle), a);
+                put_worst("amplification_max", a, false);
+                if let Some(limit) = goal.and_then(|g| g.max_amplification)
+                    && a > limit
+                {
+                    s.success = false;
+                    s.reasons.push(format!(
+                        "{}: lateral-step amplification {a:.3} > {limit}",
+                        f.vehicle
+                    ));
+                }
+            } else if goal.and_then(|g| g.max_amplification).is_some() {
+                s.success = false;
+                s.reasons.push(format!(
+                    "{}: no lateral-step response measured (did the run reach the step?)",
+                    f.vehicle
+                ));
+            }
+            s.metrics
+                .insert(format!("{}.safe_mode_s", f.vehicle), f.safe_mode_s);
+            put_worst("blind_unsafe_s", f.blind_unsafe_s, false);
+            if f.blind_unsafe_s > 0.0 {
+                s.success = false;
+                s.reasons.push(format!(
+                    "{}: still in formation mode while blind past the search delay + 1 s ({:.1} s blind limit, {:.1} s in all): no safe behaviour",
+                    f.vehicle,
+                    5.0,
+                    f.blind_unsafe_s
+                ));
+            }
+            s.vehicles.push(serde_json::json!({
+                "name": f.vehicle,
+                "role": "follower",
+                "links": links_json,
+                "frames": f.frames,
+                "dropped_frames": f.dropped_frames,
+                "safe_mode_s": f.safe_mode_s,
+                "blind_unsafe_s": f.blind_unsafe_s,
+                "lateral_step_peak_m": f.step_peak_m,
+                "amplification": f.amplification,
+                "modes": f.modes,
+            }));
+            s.lines.push(format!(
+                "{}: {}{}; modes {}",
+                f.vehicle,
+                parts.join("; "),
+                f.amplification
+                    .map(|a| format!("; lateral-step amplification {a:.3}"))
+                    .unwrap_or_default(),
+                f.modes.join(" → ")
+            ));
+        }
+        for (k, v) in worst {
+            s.metrics.insert(k.to_string(), v);
+        }
+        let longest_hull = world
+            .vehicles
+            .iter()
+            .map(|v| v.vehicle.hull.length)
+            .fold(0.0, f64::max);
+        let limit = goal
+            .and_then(|g| g.min_separation_m)
+            .unwrap_or(longest_hull);
+        if let Some((d, t, a, b)) = self.min_separation() {
+            s.metrics.insert("min_separation_m".into(), d);
+            s.lines.push(format!(
+                "closest approach {d:.2} m between {a} and {b} at {t:.1} s (limit {limit:.2} m)"
+            ));
+            if d < limit {
+                s.success = false;
+                s.reasons.push(format!(
+                    "{a} and {b} came within {d:.2} m at {t:.1} s (< {limit:.2} m)"
+                ));
+            }
+        }
+        if s.reasons.is_empty() || s.success {
+            s.reasons.push(format!(
+                "{} follower(s) held formation within the goal",
+                followers.len()
+            ));
+        }
+    }
 }

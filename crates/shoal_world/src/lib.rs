@@ -5,6 +5,7 @@
 pub mod diag;
 pub mod frame;
 pub mod monte_carlo;
+pub mod roles;
 pub mod vehicle;
 pub mod world;
 

@@ -10,6 +10,7 @@
 //! substeps = 1                 # default 1
 //! seed = 1                     # default 0 (recorded; open-loop runs draw no random numbers)
 //! record_interval_s = 0.1      # default 0.1
+//! roi_readout = true           # closed loop: cameras read a window around tracked targets
 //!
 //! [current]                    # optional; NED, m/s
 //! velocity = [0.3, 0.0, 0.0]
@@ -76,6 +77,7 @@ struct RawWorld {
     goal: Option<RawGoal>,
     water: Option<RawWater>,
     monte_carlo: Option<crate::monte_carlo::RawMonteCarlo>,
+    disturbances: Option<crate::roles::RawDisturbances>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -154,6 +156,7 @@ struct RawSimulation {
     #[serde(default)]
     seed: u64,
     record_interval_s: Option<f64>,
+    roi_readout: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -192,6 +195,10 @@ struct RawVehicleEntry {
     commands: RawCommands,
     role: Option<String>,
     target: Option<String>,
+    mission: Option<crate::roles::RawMission>,
+    #[serde(default)]
+    follow: Vec<crate::roles::RawFollow>,
+    reference: Option<String>,
     camera: Option<RawVehicleCamera>,
     lights: Option<RawLights>,
     #[serde(default)]
@@ -247,6 +254,17 @@ struct RawGoal {
     steady_window_s: Option<f64>,
     max_lateral_error_m: Option<f64>,
     max_heading_error_deg: Option<f64>,
+    max_range_rms_m: Option<f64>,
+    max_bearing_rms_deg: Option<f64>,
+    max_range_rms_turn_m: Option<f64>,
+    max_track_loss_s: Option<f64>,
+    min_separation_m: Option<f64>,
+    settle_s: Option<f64>,
+    max_amplification: Option<f64>,
+    lateral_step_start_s: Option<f64>,
+    lateral_step_direction_deg: Option<f64>,
+    max_reacquisition_s: Option<f64>,
+    max_rim_strike_speed_mps: Option<f64>,
 }
 
 /// Simulation settings.
@@ -257,6 +275,8 @@ pub struct Simulation {
     pub substeps: u32,
     pub seed: u64,
     pub record_interval_s: f64,
+    /// Cameras read out a window around the tracked targets once tracking (default true).
+    pub roi_readout: bool,
 }
 
 /// An open-loop command schedule: the command in force from time `t` on.
@@ -310,12 +330,16 @@ pub struct WorldVehicle {
 }
 
 /// What drives a vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Role {
     /// The vehicle's `[vehicles.commands]` schedule.
     OpenLoop,
     /// Docks into `docking_stations[station]`, guided by that station's lights.
     Docking { station: usize },
+    /// Flies its mission on its own navigation.
+    Leader(crate::roles::Mission),
+    /// Holds a slot relative to the vehicle(s) it watches.
+    Follower(crate::roles::Formation),
 }
 
 /// A camera on a vehicle: intrinsics, mount, frame rate, modelled processing latency, sensor.
@@ -391,6 +415,26 @@ pub struct Goal {
     pub max_lateral_error_m: Option<f64>,
     /// Docking: largest entry heading error at the mouth, rad.
     pub max_heading_error_rad: Option<f64>,
+    /// Docking: fastest acceptable rim strike, m/s.
+    pub max_rim_strike_speed_mps: Option<f64>,
+    /// Formation, on straight legs: range error RMS (m) and bearing error RMS (rad).
+    pub max_range_rms_m: Option<f64>,
+    pub max_bearing_rms_rad: Option<f64>,
+    /// Formation, through turns: range error RMS, m.
+    pub max_range_rms_turn_m: Option<f64>,
+    /// Longest time without an accepted estimate of a watched vehicle, s.
+    pub max_track_loss_s: Option<f64>,
+    /// Smallest distance between two vehicles' origins, m (default for formation worlds: the
+    /// longest hull).
+    pub min_separation_m: Option<f64>,
+    /// Formation figures start after this time (the initial convergence), s.
+    pub settle_s: f64,
+    /// A lateral step of the leader's path: when it starts and which way (NED, rad); the figure
+    /// is the peak displacement of each follower over that of the vehicle(s) it watches.
+    pub lateral_step: Option<(f64, f64)>,
+    pub max_amplification: Option<f64>,
+    /// After each occlusion ends, the longest acceptable time to the next accepted estimate, s.
+    pub max_reacquisition_s: Option<f64>,
 }
 
 /// A loaded, validated world.
@@ -407,6 +451,8 @@ pub struct World {
     pub water: Water,
     /// What `shoal batch` varies from run to run ([`World::randomized`]).
     pub monte_carlo: crate::monte_carlo::MonteCarlo,
+    /// Frame drops, occlusions and changing water applied by the loop.
+    pub disturbances: crate::roles::Disturbances,
 }
 
 impl World {
@@ -468,6 +514,7 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
         substeps,
         seed: s.seed,
         record_interval_s: record,
+        roi_readout: s.roi_readout.unwrap_or(true),
     };
     // Current.
     let current = match &raw.current {
@@ -690,6 +737,14 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
             for (k, x) in [
                 ("max_lateral_error_m", g.max_lateral_error_m),
                 ("max_heading_error_deg", g.max_heading_error_deg),
+                ("max_range_rms_m", g.max_range_rms_m),
+                ("max_bearing_rms_deg", g.max_bearing_rms_deg),
+                ("max_range_rms_turn_m", g.max_range_rms_turn_m),
+                ("max_track_loss_s", g.max_track_loss_s),
+                ("min_separation_m", g.min_separation_m),
+                ("max_amplification", g.max_amplification),
+                ("max_reacquisition_s", g.max_reacquisition_s),
+                ("max_rim_strike_speed_mps", g.max_rim_strike_speed_mps),
             ] {
                 if let Some(x) = x {
                     finite(src, &["goal", k], x)?;
@@ -698,18 +753,71 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
                     }
                 }
             }
+            let settle = g
+                .settle_s
+                .unwrap_or(20.0_f64.min(simulation.duration_s / 2.0));
+            finite(src, &["goal", "settle_s"], settle)?;
+            if settle < 0.0 || settle >= simulation.duration_s {
+                return Err(src.error_at(
+                    &["goal", "settle_s"],
+                    "must be ≥ 0 and shorter than the run",
+                ));
+            }
+            let lateral_step = match (g.lateral_step_start_s, g.lateral_step_direction_deg) {
+                (None, None) => None,
+                (Some(t), Some(d)) => {
+                    finite(src, &["goal", "lateral_step_start_s"], t)?;
+                    finite(src, &["goal", "lateral_step_direction_deg"], d)?;
+                    Some((t, d.to_radians()))
+                }
+                _ => {
+                    return Err(src.error_at(
+                        &["goal"],
+                        "give both `lateral_step_start_s` and `lateral_step_direction_deg`",
+                    ));
+                }
+            };
+            if g.max_amplification.is_some() && lateral_step.is_none() {
+                return Err(src.error_at(
+                    &["goal", "max_amplification"],
+                    "needs `lateral_step_start_s` and `lateral_step_direction_deg` (the step it measures)",
+                ));
+            }
             Some(Goal {
                 steady_speed_mps: g.steady_speed_mps,
                 speed_tolerance: tol,
                 steady_window_s: window,
                 max_lateral_error_m: g.max_lateral_error_m,
                 max_heading_error_rad: g.max_heading_error_deg.map(f64::to_radians),
+                max_rim_strike_speed_mps: g.max_rim_strike_speed_mps,
+                max_range_rms_m: g.max_range_rms_m,
+                max_bearing_rms_rad: g.max_bearing_rms_deg.map(f64::to_radians),
+                max_range_rms_turn_m: g.max_range_rms_turn_m,
+                max_track_loss_s: g.max_track_loss_s,
+                min_separation_m: g.min_separation_m,
+                settle_s: settle,
+                lateral_step,
+                max_amplification: g.max_amplification,
+                max_reacquisition_s: g.max_reacquisition_s,
             })
         }
     };
     let monte_carlo = crate::monte_carlo::parse(src, raw.monte_carlo.as_ref(), &vehicles)?;
+    let water = raw
+        .water
+        .as_ref()
+        .map_or_else(|| Ok(Water::pool()), |w| parse_water(src, w))?;
+    let names: Vec<&str> = vehicles.iter().map(|v| v.name.as_str()).collect();
+    let disturbances = crate::roles::parse_disturbances(
+        src,
+        raw.disturbances.as_ref(),
+        &names,
+        simulation.duration_s,
+        &water,
+    )?;
     Ok(World {
         monte_carlo,
+        disturbances,
         path: src.path.clone(),
         description: raw.description,
         simulation,
@@ -717,10 +825,7 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
         vehicles,
         stations,
         goal,
-        water: raw
-            .water
-            .as_ref()
-            .map_or_else(|| Ok(Water::pool()), |w| parse_water(src, w))?,
+        water,
     })
 }
 
@@ -905,95 +1010,229 @@ fn parse_lights(
     })
 }
 
+/// Whether `lights` on a carrier at `world_from_carrier` are inside the camera's view from the
+/// vehicle's starting pose; `Err((bearing_deg, half_fov_deg))` when not.
+fn lights_in_view(
+    v: &WorldVehicle,
+    camera: &VehicleCamera,
+    world_from_carrier: &Isometry3<f64>,
+    lights: &Lights,
+) -> Result<(), (f64, f64)> {
+    let world_from_camera = v.world_from_body * camera.body_from_camera;
+    let camera_from_pattern =
+        world_from_camera.inverse() * world_from_carrier * lights.carrier_from_pattern;
+    let p = camera_from_pattern * Point3::origin();
+    let seen = p.z > 0.0
+        && camera
+            .camera
+            .project(&p)
+            .is_some_and(|px| camera.camera.contains(px));
+    if seen {
+        Ok(())
+    } else {
+        let bearing = p.x.atan2(p.z).to_degrees();
+        let half = (f64::from(camera.camera.width()) / 2.0)
+            .atan2(camera.camera.intrinsics.fx)
+            .to_degrees();
+        Err((bearing, half))
+    }
+}
+
 /// Roles, and the set-ups that cannot work: a docking vehicle needs a camera and a station with
-/// lights, and (when the lights are on) those lights inside its view at the start.
+/// lights; a follower needs a camera and watched vehicles with lights; the watched lights must be
+/// in view at the start (when switched on), and no other light source in the world may share a
+/// watched pattern's wavelength (the estimator tells patterns apart by colour).
+#[allow(clippy::too_many_lines)] // one validation pass over every role, in file order
 fn resolve_roles(
     src: &SourceFile,
     raw: &RawWorld,
     vehicles: &mut [WorldVehicle],
     stations: &[WorldStation],
 ) -> Result<(), SchemaError> {
-    for (i, (rv, v)) in raw.vehicles.iter().zip(vehicles.iter_mut()).enumerate() {
+    let names: Vec<String> = vehicles.iter().map(|v| v.name.clone()).collect();
+    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut roles = Vec::with_capacity(vehicles.len());
+    for (i, (rv, v)) in raw.vehicles.iter().zip(vehicles.iter()).enumerate() {
         let idx = i.to_string();
-        let Some(role) = &rv.role else {
-            if rv.target.is_some() {
-                return Err(src.error_at(
-                    &["vehicles", &idx, "target"],
-                    "a target needs a role; add role = \"docking\"",
-                ));
-            }
-            continue;
-        };
-        match role.as_str() {
-            "docking" => {}
-            "leader" | "follower" => {
-                return Err(src.error_at(
-                    &["vehicles", &idx, "role"],
-                    format!("role `{role}` is not supported by this version of shoal run yet; use \"docking\" or leave it out (open loop)"),
-                ));
-            }
-            _ => {
-                return Err(src.error_at(
-                    &["vehicles", &idx, "role"],
-                    format!(
-                        "`{role}` is not a role; give \"docking\" (or leave it out: open loop)"
-                    ),
-                ));
-            }
-        }
-        let Some(target) = &rv.target else {
-            return Err(src.error_at(
-                &["vehicles", &idx, "role"],
-                "a docking vehicle needs `target = \"<station name>\"`",
-            ));
-        };
-        let Some(si) = stations.iter().position(|s| &s.name == target) else {
-            let names: Vec<&str> = stations.iter().map(|s| s.name.as_str()).collect();
+        let role_name = rv.role.as_deref();
+        if rv.target.is_some() && role_name != Some("docking") {
             return Err(src.error_at(
                 &["vehicles", &idx, "target"],
-                format!("no docking station `{target}`; stations are {names:?}"),
+                "`target` names a docking station and needs role = \"docking\" (followers use [[vehicles.follow]])",
             ));
-        };
-        let Some(camera) = &v.camera else {
+        }
+        if rv.mission.is_some() && role_name != Some("leader") {
             return Err(src.error_at(
-                &["vehicles", &idx, "role"],
-                "a docking vehicle needs a [vehicles.camera] table (it docks on what it sees)",
+                &["vehicles", &idx, "mission"],
+                "a mission needs role = \"leader\"",
             ));
-        };
-        let Some(lights) = &stations[si].lights else {
+        }
+        if (!rv.follow.is_empty() || rv.reference.is_some()) && role_name != Some("follower") {
             return Err(src.error_at(
-                &["docking_stations", &si.to_string()],
-                format!(
-                    "station `{target}` has no [docking_stations.lights] for `{}` to dock on",
-                    v.name
-                ),
+                &["vehicles", &idx, "follow"],
+                "[[vehicles.follow]] and `reference` need role = \"follower\"",
             ));
+        }
+        let needs_camera = |what: &str| -> Result<&VehicleCamera, SchemaError> {
+            v.camera.as_ref().ok_or_else(|| {
+                src.error_at(
+                    &["vehicles", &idx, "role"],
+                    format!("a {what} needs a [vehicles.camera] table (it acts on what it sees)"),
+                )
+            })
         };
-        if lights.enabled {
-            let world_from_camera = v.world_from_body * camera.body_from_camera;
-            let camera_from_pattern = world_from_camera.inverse()
-                * stations[si].world_from_station
-                * lights.carrier_from_pattern;
-            let p = camera_from_pattern * Point3::origin();
-            let seen = camera
-                .camera
-                .project(&p)
-                .is_some_and(|px| camera.camera.contains(px))
-                && p.z > 0.0;
-            if !seen {
-                let bearing = p.x.atan2(p.z).to_degrees();
-                let half = (f64::from(camera.camera.width()) / 2.0)
-                    .atan2(camera.camera.intrinsics.fx)
-                    .to_degrees();
+        let role = match role_name {
+            None => Role::OpenLoop,
+            Some("docking") => {
+                let Some(target) = &rv.target else {
+                    return Err(src.error_at(
+                        &["vehicles", &idx, "role"],
+                        "a docking vehicle needs `target = \"<station name>\"`",
+                    ));
+                };
+                let Some(si) = stations.iter().position(|s| &s.name == target) else {
+                    let names: Vec<&str> = stations.iter().map(|s| s.name.as_str()).collect();
+                    return Err(src.error_at(
+                        &["vehicles", &idx, "target"],
+                        format!("no docking station `{target}`; stations are {names:?}"),
+                    ));
+                };
+                let camera = needs_camera("docking vehicle")?;
+                let Some(lights) = &stations[si].lights else {
+                    return Err(src.error_at(
+                        &["docking_stations", &si.to_string()],
+                        format!(
+                            "station `{target}` has no [docking_stations.lights] for `{}` to dock on",
+                            v.name
+                        ),
+                    ));
+                };
+                if lights.enabled
+                    && let Err((bearing, half)) =
+                        lights_in_view(v, camera, &stations[si].world_from_station, lights)
+                {
+                    return Err(src.error_at(
+                        &["vehicles", &idx, "camera"],
+                        format!(
+                            "the lights of station `{target}` are not in view at the start (bearing {bearing:.1}°, the camera sees ±{half:.1}° across); widen the camera (smaller fx) or point the vehicle at the station"
+                        ),
+                    ));
+                }
+                Role::Docking { station: si }
+            }
+            Some("leader") => {
+                let Some(m) = &rv.mission else {
+                    return Err(src.error_at(
+                        &["vehicles", &idx, "role"],
+                        "a leader needs a [vehicles.mission] table (waypoints or a lawnmower)",
+                    ));
+                };
+                Role::Leader(crate::roles::parse_mission(src, &idx, m)?)
+            }
+            Some("follower") => {
+                let formation = crate::roles::parse_formation(
+                    src,
+                    &idx,
+                    i,
+                    &name_refs,
+                    &rv.follow,
+                    rv.reference.as_deref(),
+                )?;
+                let camera = needs_camera("follower")?;
+                for (j, link) in formation.links.iter().enumerate() {
+                    let jdx = j.to_string();
+                    let watched = &vehicles[link.target];
+                    let Some(lights) = &watched.lights else {
+                        return Err(src.error_at(
+                            &["vehicles", &idx, "follow", &jdx, "target"],
+                            format!(
+                                "`{}` has no [vehicles.lights] for `{}` to follow; give it lights",
+                                watched.name, v.name
+                            ),
+                        ));
+                    };
+                    if lights.enabled
+                        && let Err((bearing, half)) =
+                            lights_in_view(v, camera, &watched.world_from_body, lights)
+                    {
+                        return Err(src.error_at(
+                            &["vehicles", &idx, "follow", &jdx, "target"],
+                            format!(
+                                "the lights of `{}` are not in the camera's view of `{}` at the start (bearing {bearing:.1}°, the camera sees ±{half:.1}° across); move the follower behind it or widen the camera (smaller fx)",
+                                watched.name, v.name
+                            ),
+                        ));
+                    }
+                }
+                Role::Follower(formation)
+            }
+            Some(other) => {
                 return Err(src.error_at(
-                    &["vehicles", &idx, "camera"],
+                    &["vehicles", &idx, "role"],
                     format!(
-                        "the lights of station `{target}` are not in view at the start (bearing {bearing:.1}°, the camera sees ±{half:.1}° across); widen the camera (smaller fx) or point the vehicle at the station"
+                        "`{other}` is not a role; give \"docking\", \"leader\" or \"follower\" (or leave it out: open loop)"
+                    ),
+                ));
+            }
+        };
+        roles.push(role);
+    }
+    // Watched wavelengths must be unique among the world's light sources.
+    let mut sources: Vec<(String, f64)> = Vec::new();
+    for v in vehicles.iter() {
+        if let Some(l) = &v.lights {
+            sources.push((format!("vehicle `{}`", v.name), l.pattern.wavelength_nm));
+        }
+    }
+    for s in stations {
+        if let Some(l) = &s.lights {
+            sources.push((format!("station `{}`", s.name), l.pattern.wavelength_nm));
+        }
+    }
+    for (i, role) in roles.iter().enumerate() {
+        let idx = i.to_string();
+        let watched: Vec<(String, f64)> = match role {
+            Role::Docking { station } => stations[*station]
+                .lights
+                .iter()
+                .map(|l| {
+                    (
+                        format!("station `{}`", stations[*station].name),
+                        l.pattern.wavelength_nm,
+                    )
+                })
+                .collect(),
+            Role::Follower(f) => f
+                .links
+                .iter()
+                .filter_map(|l| {
+                    vehicles[l.target].lights.as_ref().map(|lt| {
+                        (
+                            format!("vehicle `{}`", vehicles[l.target].name),
+                            lt.pattern.wavelength_nm,
+                        )
+                    })
+                })
+                .collect(),
+            Role::OpenLoop | Role::Leader(_) => Vec::new(),
+        };
+        for (who, nm) in &watched {
+            if let Some((other, _)) = sources
+                .iter()
+                .find(|(o, w)| o != who && (w - nm).abs() < 1.0)
+            {
+                return Err(src.error_at(
+                    &["vehicles", &idx, "role"],
+                    format!(
+                        "`{}` watches the {nm} nm lights of {who}, but {other} shines at the same wavelength; give each watched pattern its own wavelength",
+                        vehicles[i].name
                     ),
                 ));
             }
         }
-        v.role = Role::Docking { station: si };
+    }
+    for (v, role) in vehicles.iter_mut().zip(roles) {
+        v.role = role;
     }
     Ok(())
 }
@@ -1220,7 +1459,7 @@ fins_deg = { rudder = -5.0 }
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("`vehicles[0].role`") && e.contains("not supported"),
+            e.contains("`vehicles[0].target`") && e.contains("needs role = \"docking\""),
             "{e}"
         );
         let e = docking(|t| t.replace("target = \"dock\"", "target = \"dok\""))

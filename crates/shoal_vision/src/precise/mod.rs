@@ -128,6 +128,20 @@ pub fn estimate(image: &RgbImage, target: &Target) -> Result<Estimate, EstimateE
     estimate_with(image, target, &PreciseParams::default())
 }
 
+impl PreciseParams {
+    /// These parameters for a window `window_height` rows tall read out of a sensor
+    /// `full_height` rows tall (a region-of-interest readout): the coarse stage keeps the full
+    /// frame's block size, since a beam is as many pixels wide in a window as in the full frame
+    /// (a window at the block size of its own height would search blocks 4× finer, many times
+    /// the candidates).
+    #[must_use]
+    pub fn for_window(mut self, full_height: u32, window_height: u32) -> Self {
+        let factor = coarse::block_factor(full_height, &self.coarse);
+        self.coarse.target_rows = (window_height / factor).max(1);
+        self
+    }
+}
+
 /// Detect and refine the target-colour beam lines (stages 1–3).
 pub fn detect(
     image: &RgbImage,
