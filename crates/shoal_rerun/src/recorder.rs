@@ -71,6 +71,9 @@ pub struct RerunOptions {
     pub seabed_half_extent_m: f64,
     pub seabed_spacing_m: f64,
     pub depth_grid_below_m: f64,
+    /// Beams are drawn at most this long, metres. The scene gives the length at which the light
+    /// falls to 1 % (about 30 m in c = 0.15 water), which would dwarf the vehicles in the view.
+    pub max_beam_draw_m: f64,
 }
 
 impl Default for RerunOptions {
@@ -81,9 +84,10 @@ impl Default for RerunOptions {
             image_interval_s: 0.0,
             trajectory_interval_s: 1.0,
             trajectory_max_points: 2000,
-            seabed_half_extent_m: 20.0,
-            seabed_spacing_m: 2.0,
+            seabed_half_extent_m: 5.0,
+            seabed_spacing_m: 1.0,
             depth_grid_below_m: 2.0,
+            max_beam_draw_m: 3.0,
         }
     }
 }
@@ -231,14 +235,17 @@ impl RerunRecorder {
             .pattern
             .lasers
             .iter()
-            .map(|l| vec![f32x3(&l.origin), f32x3(&l.at(lights.beam_length_m))])
+            .map(|l| {
+                let length = lights.beam_length_m.min(self.options.max_beam_draw_m);
+                vec![f32x3(&l.origin), f32x3(&l.at(length))]
+            })
             .collect();
         self.rec
             .log_static(
                 format!("{path}/beams"),
                 &rerun::LineStrips3D::new(strips)
                     .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])])
-                    .with_radii([0.004_f32]),
+                    .with_radii([0.006_f32]),
             )
             .map_err(backend)?;
         let wing = lights.pattern.wing_lights(CrossingTolerance::default());
@@ -250,23 +257,11 @@ impl RerunRecorder {
                 WingLightKind::Virtual => rerun::Color::from_rgb(128, 128, 128),
             })
             .collect();
-        let labels: Vec<String> = wing
-            .iter()
-            .map(|w| {
-                let kind = if w.kind == WingLightKind::Real {
-                    "real"
-                } else {
-                    "virtual"
-                };
-                format!("L{}×L{} {kind}", w.beams.0 + 1, w.beams.1 + 1)
-            })
-            .collect();
         self.rec
             .log_static(
                 format!("{path}/wing_lights"),
                 &rerun::Points3D::new(points)
                     .with_colors(colours)
-                    .with_labels(labels)
                     .with_radii([0.01_f32]),
             )
             .map_err(backend)?;
@@ -332,9 +327,10 @@ impl RerunRecorder {
     }
 
     /// The default layout: the 3D world (with the event log under it) beside the camera views
-    /// and the plots, grouped by unit so that each plot has one scale.
+    /// and the plots, grouped by unit so that each plot has one scale; the time cursor follows
+    /// the newest data (a finished file opens on its last moment).
     fn blueprint(scene: &SceneDescription) -> rerun::blueprint::Blueprint {
-        use rerun::blueprint::components::PanelState;
+        use rerun::blueprint::components::{PanelState, PlayState};
         use rerun::blueprint::{
             Blueprint, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel, Spatial2DView,
             Spatial3DView, Tabs, TextLogView, TimePanel, TimeSeriesView, Vertical,
@@ -411,7 +407,11 @@ impl RerunRecorder {
         Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([0.5, 0.5]))
             .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
             .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
-            .with_time_panel(TimePanel::new().with_timeline(SIM_TIMELINE))
+            .with_time_panel(
+                TimePanel::new()
+                    .with_timeline(SIM_TIMELINE)
+                    .with_play_state(PlayState::Following),
+            )
     }
 
     fn log_trajectory(
