@@ -1,8 +1,8 @@
 //! `shoal run worlds/docking.toml --rrd FILE` writes a rerun recording that rerun's own decoder
 //! reads back: the world, vehicle, camera, overlay, trajectory, plot and event entities exist; there
 //! is one camera image per camera period of the simulated time (the camera renders at t = 0 and
-//! every 1/rate after), each a JPEG that decodes at the downscaled size; and the docking
-//! lateral-error scalar in the recording is the number in `summary.json`. A run stopped by SIGINT (Ctrl-C) ends with exit status 130, a summary that says
+//! every 1/rate after); and the docking lateral-error scalar in the recording is the number in
+//! `summary.json`. A run stopped by SIGINT (Ctrl-C) ends with exit status 130, a summary that says
 //! it was interrupted, and a recording that still decodes and holds every frame the run took.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -72,10 +72,6 @@ fn docking_run_records_a_readable_rrd() {
         summary["vehicles"][0]["frames"].as_u64(),
         Some(expected as u64)
     );
-    // Every frame is a JPEG that decodes at 1920×1080 / 4 (the default --rrd-downscale).
-    let images = &rec.encoded_images[&image];
-    assert_eq!(images.len(), expected);
-    assert!(images.iter().all(|&(_, w, h)| (w, h) == (480, 270)));
     // The error scalar equals the summary's.
     let lateral = summary["lateral_error_at_mouth_m"].as_f64().unwrap();
     let series = &rec.scalars["vehicles/remus/docking_lateral_error_m"];

@@ -8,8 +8,8 @@
 //!   deepest vehicle or station when the world gives no sea floor (a depth reference); both labelled
 //! - `world/vehicles/<name>` — `Transform3D` world_from_body at each step; children `hull`
 //!   (ellipsoid), `lights/beams` (coloured by wavelength), `lights/wing_lights` (real and virtual),
-//!   and one child per camera with its `Pinhole` and `image` (JPEG by default, downscaled, see
-//!   [`RerunOptions`]) with the overlays `image/overlay/detected_lines`, `…/crossings`,
+//!   and one child per camera with its `Pinhole` and `image` (raw RGB by default or JPEG,
+//!   downscaled, see [`RerunOptions`]) with the overlays `image/overlay/detected_lines`, `…/crossings`,
 //!   `…/wing_lights` and `…/reprojected`
 //! - `world/station` — the docking station, its funnel and lights
 //! - `world/trajectories/<name>/truth` and `…/estimate` — line strips

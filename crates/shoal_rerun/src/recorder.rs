@@ -44,9 +44,10 @@ pub struct RecorderReadError {
 /// How camera images are stored in the recording.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ImageEncoding {
-    /// Raw RGB8, lossless (rerun compresses the chunks with LZ4).
+    /// Raw RGB8, lossless; rerun compresses it with LZ4 on its writer thread (the default: about
+    /// half the recording cost of JPEG in the loop, files about twice as large).
     Raw,
-    /// JPEG at this quality (1–100): several times smaller than raw and cheaper to write.
+    /// JPEG at this quality (1–100), encoded on the loop's thread: about half the file size.
     Jpeg { quality: u8 },
 }
 
@@ -80,7 +81,7 @@ impl Default for RerunOptions {
     fn default() -> Self {
         Self {
             image_downscale: 4,
-            image_encoding: ImageEncoding::Jpeg { quality: 85 },
+            image_encoding: ImageEncoding::Raw,
             image_interval_s: 0.0,
             trajectory_interval_s: 1.0,
             trajectory_max_points: 2000,
@@ -465,20 +466,26 @@ fn downscale(image: &RgbImage, factor: u32) -> Option<RgbImage> {
     let stride = image.width() as usize * 3;
     let area = (f * f) as u32;
     let mut out = vec![0_u8; w * h * 3];
-    let mut acc = vec![0_u32; w * 3];
+    // Column sums of `f` rows (a straight loop the compiler vectorises), then sums of `f`
+    // neighbouring pixels in that row of sums.
+    let mut acc = vec![0_u32; stride];
     for (oy, out_row) in out.chunks_exact_mut(w * 3).enumerate() {
         acc.fill(0);
         for row in src[oy * f * stride..(oy * f + f) * stride].chunks_exact(stride) {
-            for (a, block) in acc.chunks_exact_mut(3).zip(row.chunks_exact(f * 3)) {
-                for px in block.chunks_exact(3) {
-                    a[0] += u32::from(px[0]);
-                    a[1] += u32::from(px[1]);
-                    a[2] += u32::from(px[2]);
-                }
+            for (a, &v) in acc.iter_mut().zip(row) {
+                *a += u32::from(v);
             }
         }
-        for (o, a) in out_row.iter_mut().zip(&acc) {
-            *o = ((a + area / 2) / area) as u8;
+        for (o, block) in out_row.chunks_exact_mut(3).zip(acc.chunks_exact(3 * f)) {
+            let mut sum = [0_u32; 3];
+            for px in block.chunks_exact(3) {
+                sum[0] += px[0];
+                sum[1] += px[1];
+                sum[2] += px[2];
+            }
+            for (o, s) in o.iter_mut().zip(sum) {
+                *o = ((s + area / 2) / area) as u8;
+            }
         }
     }
     RgbImage::from_raw(w as u32, h as u32, out)

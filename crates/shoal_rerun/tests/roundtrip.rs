@@ -55,6 +55,7 @@ fn recording_reads_back() {
         std::env::temp_dir().join(format!("shoal_rerun_roundtrip_{}.rrd", std::process::id()));
     let options = RerunOptions {
         image_downscale: 2,
+        image_encoding: ImageEncoding::Jpeg { quality: 85 },
         ..RerunOptions::default()
     };
     let frames: u32 = 7;
@@ -124,7 +125,7 @@ fn recording_reads_back() {
         summary.timed_rows.get("world/vehicles/auv/nose/image"),
         Some(&(frames as usize))
     );
-    // The default JPEG frames decode in full, at 320×240 / 2.
+    // The JPEG frames decode in full, at 320×240 / 2.
     let images = &summary.encoded_images["world/vehicles/auv/nose/image"];
     assert_eq!(images.len(), frames as usize);
     for (i, &(t, w, h)) in images.iter().enumerate() {
