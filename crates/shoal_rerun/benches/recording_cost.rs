@@ -1,7 +1,8 @@
 //! What recording costs the closed loop: the same run of `worlds/docking.toml` (two simulated
 //! seconds from the start pose: 200 physics steps, 20 camera frames of 1920×1080 rendered and
 //! estimated, truth recorded every 0.1 s as `shoal run` does) with the `NullRecorder` and with the
-//! `RerunRecorder` writing an `.rrd` file (images downscaled 4×, flushed at the end).
+//! `RerunRecorder` writing an `.rrd` file (images downscaled 4×, flushed at the end), and the
+//! recorder's fixed part alone (open the file, log the scene, close it).
 //!
 //! After criterion's wall-clock figures, one more pass of each prints the process CPU time (all
 //! threads, including rerun's encoder and writer threads, from `/proc/self/stat`), the time spent
@@ -121,6 +122,17 @@ fn bench(c: &mut Criterion, world: &World) {
             let t = run(world, &mut rec);
             drop(rec);
             t
+        });
+    });
+    // The fixed part of the recorded run: open the file, log the scene and blueprint, close.
+    group.bench_function("rerun_file_open_scene_close", |b| {
+        b.iter(|| {
+            let mut rec = file_recorder(&path);
+            let sim = Sim::new(world).unwrap();
+            rec.scene(&sim.scene()).unwrap();
+            rec.flush().unwrap();
+            drop(rec);
+            sim.time()
         });
     });
     group.finish();
