@@ -41,6 +41,7 @@ use crate::controller::{
     ControlInput, ControlOutput, ControlStatus, Controller, Mode, StatusErrors,
 };
 use crate::filter::{TrackOutput, TrackState};
+use crate::nav::Navigation;
 use crate::safety::{LostTrackParams, LostTrackSupervisor};
 use crate::{ControlError, check_positive, check_range, wrap_angle};
 
@@ -95,6 +96,13 @@ pub struct DockingParams {
     pub homing_lookahead: f64,
     /// Integral LOS gain on the axis (currents; default 0.3).
     pub integral_gain: f64,
+    /// Largest drift (crab) angle fed forward, rad: the LOS gives a course, and the heading
+    /// demand is that course minus the drift angle `β = atan2(v, u)` measured over ground by the
+    /// vehicle's own DVL (Fossen 2011, §10.3: course vs heading control), so a cross current is
+    /// compensated at once instead of by the slow integral. 0 disables it (default: 0; a
+    /// turning torpedo's own sideslip fed forward raised the docking world's entry heading
+    /// error from 3.6° to 8.6°).
+    pub max_crab_angle: f64,
     /// `d` at which approach becomes align, m (default 8).
     pub align_distance: f64,
     /// Lateral offset (m) and heading error (rad) to start homing (defaults 0.3 m, 10°).
@@ -155,6 +163,7 @@ impl DockingParams {
             lookahead: 5.0,
             homing_lookahead: 3.0,
             integral_gain: 0.3,
+            max_crab_angle: 0.0,
             align_distance: 8.0,
             homing_lateral: 0.3,
             homing_heading: 10f64.to_radians(),
@@ -237,6 +246,7 @@ impl DockingParams {
             check_positive(w, x)?;
         }
         check_range("docking.integral_gain", self.integral_gain, 0.0, 100.0)?;
+        check_range("docking.max_crab_angle", self.max_crab_angle, 0.0, 1.2)?;
         check_range("docking.reorient_speed", self.reorient_speed, 0.0, 10.0)?;
         check_range(
             "docking.min_align_distance",
@@ -415,7 +425,14 @@ impl DockingController {
     }
 
     /// LOS demand along the axis.
-    fn axis_demand(&mut self, g: &DockingGeometry, speed: f64, lookahead: f64, dt: f64) -> Demand {
+    fn axis_demand(
+        &mut self,
+        g: &DockingGeometry,
+        nav: &Navigation,
+        speed: f64,
+        lookahead: f64,
+        dt: f64,
+    ) -> Demand {
         let sigma = self.params.integral_gain;
         let e = g.cross_track;
         // Conditional integration near the axis only (anti-windup, as in guidance).
@@ -436,9 +453,17 @@ impl DockingController {
                 heading: g.entry_heading,
             };
         }
+        let course = g.entry_heading - ((e + sigma * self.y_int) / lookahead).atan();
+        let v = nav.velocity_body;
+        let crab = if v.x > 0.2 {
+            v.y.atan2(v.x)
+                .clamp(-self.params.max_crab_angle, self.params.max_crab_angle)
+        } else {
+            0.0
+        };
         Demand::Course {
             speed,
-            heading: wrap_angle(g.entry_heading - ((e + sigma * self.y_int) / lookahead).atan()),
+            heading: wrap_angle(course - crab),
             depth: g.depth_demand,
         }
     }
@@ -569,7 +594,7 @@ impl Controller for DockingController {
                         DockingPhase::Align => (p.align_speed, p.lookahead),
                         _ => (p.homing_speed, p.homing_lookahead),
                     };
-                    let d = self.axis_demand(&g, speed, look, input.dt);
+                    let d = self.axis_demand(&g, input.nav, speed, look, input.dt);
                     match d {
                         // Keep the station in view: clamp the heading around its bearing.
                         Demand::Course {

@@ -303,11 +303,11 @@ impl FormationFollower {
                 _ => Vector3::zeros(),
             },
         };
-        // A rigid slot moves with the leader's yaw rate; a line-of-sight slot does not.
-        let w_yaw = if self.params.reference == HeadingReference::LineOfSight {
-            Vector3::zeros()
-        } else {
-            Vector3::new(0.0, 0.0, tr.angular_velocity.z)
+        // A rigid slot moves with the leader's yaw rate; a line-of-sight slot does not, nor
+        // does a slot in a fixed direction (it translates with the leader without turning).
+        let w_yaw = match self.params.reference {
+            HeadingReference::LineOfSight | HeadingReference::Fixed(_) => Vector3::zeros(),
+            _ => Vector3::new(0.0, 0.0, tr.angular_velocity.z),
         };
         let sigma2 = (tr.position_sigma * tr.position_sigma).max(1e-4);
         Slot {

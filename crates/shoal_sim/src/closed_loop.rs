@@ -686,7 +686,11 @@ impl<'w> Sim<'w> {
                         FollowReference::LineOfSight => HeadingReference::LineOfSight,
                         FollowReference::Course => HeadingReference::LeaderCourse,
                         FollowReference::Heading => HeadingReference::LeaderHeading,
+                        FollowReference::Fixed(a) => HeadingReference::Fixed(a),
                     };
+                    if let Some(l) = formation.lookahead_m {
+                        params.lookahead = l;
+                    }
                     let safe_after_s = params.lost.search_after_s;
                     let controller = FormationFollower::new(params, autopilot)
                         .map_err(|e| ctl(e.to_string()))?;
@@ -1715,12 +1719,12 @@ impl<'w> Sim<'w> {
                 // follower trailing on the line of sight in a cross current sits behind the
                 // leader's heading, not its course: both drift with the water).
                 let heading = st.world_from_body.rotation.euler_angles().2;
-                let course = if formation.reference == FollowReference::Course
-                    && v_ned.x.hypot(v_ned.y) > 0.2
-                {
-                    v_ned.y.atan2(v_ned.x)
-                } else {
-                    heading
+                let course = match formation.reference {
+                    FollowReference::Course if v_ned.x.hypot(v_ned.y) > 0.2 => {
+                        v_ned.y.atan2(v_ned.x)
+                    }
+                    FollowReference::Fixed(a) => a,
+                    _ => heading,
                 };
                 let d = pf - pt;
                 let range = d.x.hypot(d.y);

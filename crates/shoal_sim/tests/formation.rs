@@ -88,3 +88,68 @@ fn leader_lights_off_breaks_the_formation() {
     let s = sim.summary(None).unwrap();
     assert!(!s.success);
 }
+
+/// `worlds/degraded.toml`, first 30 s, with the occlusion of f1's view moved to 10–17 s (7 s:
+/// longer than the supervisor's 5 s search delay). While blind f1 leaves formation mode for its
+/// safe behaviour (never still "in formation" past the delay), nobody closes within a hull
+/// length, and the first pose after the window comes within 1 s of its end (with 20 % of the
+/// frames dropped and 150 ms latency). The same seed gives the same figures twice.
+#[test]
+fn degraded_blind_follower_turns_safe_and_reacquires() {
+    let edit = |t: String| {
+        short(30.0)(t)
+            .replace(
+                "start_s = 40.0\nend_s = 42.0",
+                "start_s = 10.0\nend_s = 17.0",
+            )
+            .replace(
+                "start_s = 110.0\nend_s = 112.0",
+                "start_s = 25.0\nend_s = 26.0",
+            )
+    };
+    let w = world("degraded.toml", edit);
+    let sim = run(&w);
+    let f = sim.formation_metrics();
+    let f1 = f.iter().find(|m| m.vehicle == "f1").unwrap();
+    assert!(f1.dropped_frames > 20, "{f1:?}");
+    assert!(f1.safe_mode_s > 3.0, "{f1:?}");
+    assert!(
+        f1.modes.iter().any(|m| m == "search"),
+        "blind for 7 s but never searched: {:?}",
+        f1.modes
+    );
+    assert!(f1.blind_unsafe_s == 0.0, "{f1:?}");
+    let reacq = f1.links[0].reacquisition_s[0].expect("re-acquired");
+    assert!(reacq <= 1.0, "re-acquired {reacq} s after the occlusion");
+    assert!(f1.links[0].longest_gap_s >= 7.0, "{f1:?}");
+    let (d, ..) = sim.min_separation().unwrap();
+    assert!(d > 1.33, "closest approach {d} m");
+    let again = run(&w);
+    assert_eq!(again.formation_metrics(), f);
+}
+
+/// `worlds/formation_diamond4.toml`, first 20 s (before the leader's step): the wings hold their
+/// slots beside and behind the leader, and the tail holds the slot it averages from both wings'
+/// tracks.
+#[test]
+fn diamond_holds_its_slots() {
+    let w = world("formation_diamond4.toml", |t| {
+        t.replace("duration_s = 80.0", "duration_s = 20.0")
+            .replace("settle_s = 20.0", "settle_s = 10.0")
+            .replace("lateral_step_start_s = 22.0", "lateral_step_start_s = 19.0")
+    });
+    let sim = run(&w);
+    let f = sim.formation_metrics();
+    assert_eq!(f.len(), 3);
+    for m in &f {
+        for l in &m.links {
+            assert!(
+                l.range_error_max_m.unwrap() < 1.0,
+                "{} → {}: {l:?}",
+                m.vehicle,
+                l.target
+            );
+            assert!(f64::from(l.detections) > 0.8 * f64::from(l.frames), "{l:?}");
+        }
+    }
+}

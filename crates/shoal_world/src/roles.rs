@@ -19,7 +19,9 @@
 //! [[vehicles]]
 //! name = "f1"
 //! role = "follower"
+//! follow_lookahead_m = 5.0        # optional: cross-track lookahead (default 5 m)
 //! reference = "line_of_sight"     # line_of_sight (slots directly behind) | course | heading
+//!                                 # | fixed (with reference_heading_deg, NED)
 //! [[vehicles.follow]]             # one per watched vehicle (a tail follower may watch two)
 //! target = "leader"
 //! range_m = 5.0                   # with bearing_deg (from the reference, + starboard, 180 = behind)
@@ -208,7 +210,7 @@ pub struct FollowLink {
 }
 
 /// Which direction the offsets are measured from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum FollowReference {
     /// The line of sight to the watched vehicle (slots directly behind only).
     LineOfSight,
@@ -216,6 +218,9 @@ pub enum FollowReference {
     Course,
     /// The watched vehicle's estimated heading.
     Heading,
+    /// A fixed NED direction, rad (a formation frame aligned with a survey line: a lateral
+    /// move of the leader shifts the slots without turning them).
+    Fixed(f64),
 }
 
 /// A follower's formation.
@@ -223,6 +228,8 @@ pub enum FollowReference {
 pub struct Formation {
     pub links: Vec<FollowLink>,
     pub reference: FollowReference,
+    /// Lookahead of the cross-track correction, m (`None`: the controller's default, 5 m).
+    pub lookahead_m: Option<f64>,
 }
 
 /// A window in which the lights watched by some cameras are hidden.
@@ -381,7 +388,18 @@ pub(crate) fn parse_formation(
     names: &[&str],
     follow: &[RawFollow],
     reference: Option<&str>,
+    reference_heading_deg: Option<f64>,
+    lookahead_m: Option<f64>,
 ) -> Result<Formation, SchemaError> {
+    if let Some(l) = lookahead_m {
+        finite(src, &["vehicles", idx, "follow_lookahead_m"], l)?;
+        if l <= 0.0 {
+            return Err(src.error_at(
+                &["vehicles", idx, "follow_lookahead_m"],
+                "must be positive (m)",
+            ));
+        }
+    }
     if follow.is_empty() {
         return Err(src.error_at(
             &["vehicles", idx, "role"],
@@ -475,14 +493,28 @@ pub(crate) fn parse_formation(
             FollowReference::LineOfSight
         }
         Some("heading") => FollowReference::Heading,
+        Some("fixed") => {
+            let Some(h) = reference_heading_deg else {
+                return Err(src.error_at(
+                    &["vehicles", idx, "reference"],
+                    "a fixed reference needs `reference_heading_deg` (NED, 0 = north)",
+                ));
+            };
+            finite(src, &["vehicles", idx, "reference_heading_deg"], h)?;
+            FollowReference::Fixed(h.to_radians())
+        }
         Some(other) => {
             return Err(src.error_at(
                 &["vehicles", idx, "reference"],
-                format!("`{other}` is not a reference; give \"line_of_sight\", \"course\" or \"heading\""),
+                format!("`{other}` is not a reference; give \"line_of_sight\", \"course\", \"heading\" or \"fixed\""),
             ));
         }
     };
-    Ok(Formation { links, reference })
+    Ok(Formation {
+        links,
+        reference,
+        lookahead_m,
+    })
 }
 
 pub(crate) fn parse_disturbances(

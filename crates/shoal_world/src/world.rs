@@ -199,6 +199,8 @@ struct RawVehicleEntry {
     #[serde(default)]
     follow: Vec<crate::roles::RawFollow>,
     reference: Option<String>,
+    reference_heading_deg: Option<f64>,
+    follow_lookahead_m: Option<f64>,
     camera: Option<RawVehicleCamera>,
     lights: Option<RawLights>,
     #[serde(default)]
@@ -1137,6 +1139,8 @@ fn resolve_roles(
                     &name_refs,
                     &rv.follow,
                     rv.reference.as_deref(),
+                    rv.reference_heading_deg,
+                    rv.follow_lookahead_m,
                 )?;
                 let camera = needs_camera("follower")?;
                 for (j, link) in formation.links.iter().enumerate() {
