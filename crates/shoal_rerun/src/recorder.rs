@@ -444,6 +444,28 @@ impl RerunRecorder {
     }
 }
 
+/// A window read out of a `full` = (width, height) frame at `offset`, downscaled by `factor`
+/// and placed on a dark frame of the full frame's downscaled size (the viewer's pinhole is the
+/// full frame's); `None` when `image` is already the full frame at factor 1. Only the window is
+/// downscaled, so a region-of-interest readout also makes recording cheap.
+fn place(image: &RgbImage, offset: (u32, u32), full: (u32, u32), factor: u32) -> Option<RgbImage> {
+    let f = factor.max(1);
+    let whole = offset == (0, 0) && image.dimensions() == full;
+    if whole {
+        return downscale(image, f);
+    }
+    let small = downscale(image, f);
+    let window = small.as_ref().unwrap_or(image);
+    let mut canvas = RgbImage::new((full.0 / f).max(1), (full.1 / f).max(1));
+    image::imageops::replace(
+        &mut canvas,
+        window,
+        i64::from(offset.0 / f),
+        i64::from(offset.1 / f),
+    );
+    Some(canvas)
+}
+
 /// The image downscaled by `factor`, each output pixel the rounded mean of a `factor` × `factor`
 /// block (a remainder of fewer than `factor` columns or rows is dropped), or `None` when the factor
 /// is 1. Written by hand: on the raw bytes with integer sums it is several times cheaper than
@@ -648,7 +670,7 @@ impl Recorder for RerunRecorder {
     fn camera(&mut self, t: f64, sample: &CameraSample<'_>) -> Result<(), RecorderError> {
         self.set_time(t);
         let key = (sample.vehicle.to_string(), sample.camera.to_string());
-        let Some(&(full_w, _)) = self.camera_sizes.get(&key) else {
+        let Some(&(full_w, full_h)) = self.camera_sizes.get(&key) else {
             return Err(RecorderError::Protocol {
                 message: format!(
                     "camera `{}` of `{}` is not in the scene",
@@ -667,7 +689,12 @@ impl Recorder for RerunRecorder {
             }
             self.last_image_t.insert(key, t);
         }
-        let small = downscale(sample.image, self.options.image_downscale);
+        let small = place(
+            sample.image,
+            sample.offset,
+            (full_w, full_h),
+            self.options.image_downscale,
+        );
         let image = small.as_ref().unwrap_or(sample.image);
         // The effective scale from full-resolution pixels to the logged image.
         let scale = f64::from(full_w) / f64::from(image.width());
@@ -792,6 +819,23 @@ impl Drop for RerunRecorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A readout window lands on the dark full frame at its offset, downscaled with it.
+    #[test]
+    fn a_window_is_placed_where_it_was_read_out() {
+        let window = RgbImage::from_pixel(8, 8, image::Rgb([200, 100, 50]));
+        let small = place(&window, (8, 4), (32, 16), 4).unwrap();
+        assert_eq!(small.dimensions(), (8, 4));
+        for y in 0..4 {
+            for x in 0..8 {
+                let inside = (2..4).contains(&x) && (1..3).contains(&y);
+                let want = if inside { [200, 100, 50] } else { [0, 0, 0] };
+                assert_eq!(small.get_pixel(x, y).0, want, "({x}, {y})");
+            }
+        }
+        let full = RgbImage::new(32, 16);
+        assert!(place(&full, (0, 0), (32, 16), 1).is_none());
+    }
 
     /// Downscaling by 4 averages each 4×4 block: a picture of 4×4 blocks of constant colour
     /// becomes one pixel per block with that colour; factor 1 leaves the image as it is; a block

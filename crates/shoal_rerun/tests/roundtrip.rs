@@ -89,6 +89,7 @@ fn recording_reads_back() {
                 vehicle: "auv",
                 camera: "nose",
                 image: &image,
+                offset: (0, 0),
                 detection,
             };
             rec.camera(f64::from(f) * 0.1, &sample).unwrap();
@@ -153,6 +154,7 @@ fn unknown_camera_is_a_protocol_error() {
         vehicle: "auv",
         camera: "tail",
         image: &image,
+        offset: (0, 0),
         detection: None,
     };
     assert!(rec.camera(0.0, &sample).is_err());
@@ -179,6 +181,7 @@ fn image_interval_keeps_only_the_frames_due() {
                 vehicle: "auv",
                 camera: "nose",
                 image: &image,
+                offset: (0, 0),
                 detection: None,
             };
             rec.camera(f64::from(f) * 0.1, &sample).unwrap();

@@ -1288,29 +1288,13 @@ impl<'w> Sim<'w> {
             }
         }
         if recorder.wants_images() {
-            // A window readout is shown in place on a dark full frame.
-            let full;
-            let image = match f.roi {
-                Some(r) => {
-                    let mut canvas =
-                        image::RgbImage::new(camera.camera.width(), camera.camera.height());
-                    image::imageops::replace(
-                        &mut canvas,
-                        &f.image,
-                        i64::from(r.x0),
-                        i64::from(r.y0),
-                    );
-                    full = canvas;
-                    &full
-                }
-                None => &f.image,
-            };
             recorder.camera(
                 t,
                 &CameraSample {
                     vehicle: &v.name,
                     camera: &camera.name,
-                    image,
+                    image: &f.image,
+                    offset: f.roi.map_or((0, 0), |r| (r.x0, r.y0)),
                     detection: overlay,
                 },
             )?;

@@ -110,7 +110,10 @@ pub struct DetectionOverlay {
 pub struct CameraSample<'a> {
     pub vehicle: &'a str,
     pub camera: &'a str,
+    /// The pixels read out: the full frame, or a region-of-interest window of it.
     pub image: &'a RgbImage,
+    /// Where `image`'s top-left pixel sits in the full frame ((0, 0) for a full frame).
+    pub offset: (u32, u32),
     /// `None` when the estimator gave no pose.
     pub detection: Option<DetectionOverlay>,
 }
