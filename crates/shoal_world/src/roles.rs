@@ -380,17 +380,28 @@ pub(crate) fn parse_mission(
     })
 }
 
+/// A follower's keys in its `[[vehicles]]` table.
+pub(crate) struct FollowerKeys<'a> {
+    pub(crate) follow: &'a [RawFollow],
+    pub(crate) reference: Option<&'a str>,
+    pub(crate) reference_heading_deg: Option<f64>,
+    pub(crate) lookahead_m: Option<f64>,
+}
+
 /// Parse a follower's links; `names` are the vehicles' names in world order, `me` its index.
 pub(crate) fn parse_formation(
     src: &SourceFile,
     idx: &str,
     me: usize,
     names: &[&str],
-    follow: &[RawFollow],
-    reference: Option<&str>,
-    reference_heading_deg: Option<f64>,
-    lookahead_m: Option<f64>,
+    keys: &FollowerKeys<'_>,
 ) -> Result<Formation, SchemaError> {
+    let FollowerKeys {
+        follow,
+        reference,
+        reference_heading_deg,
+        lookahead_m,
+    } = *keys;
     if let Some(l) = lookahead_m {
         finite(src, &["vehicles", idx, "follow_lookahead_m"], l)?;
         if l <= 0.0 {

@@ -1137,10 +1137,12 @@ fn resolve_roles(
                     &idx,
                     i,
                     &name_refs,
-                    &rv.follow,
-                    rv.reference.as_deref(),
-                    rv.reference_heading_deg,
-                    rv.follow_lookahead_m,
+                    &crate::roles::FollowerKeys {
+                        follow: &rv.follow,
+                        reference: rv.reference.as_deref(),
+                        reference_heading_deg: rv.reference_heading_deg,
+                        lookahead_m: rv.follow_lookahead_m,
+                    },
                 )?;
                 let camera = needs_camera("follower")?;
                 for (j, link) in formation.links.iter().enumerate() {
