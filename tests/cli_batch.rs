@@ -55,6 +55,13 @@ fn short_world(dir: &Path, extra: &str) -> PathBuf {
     ] {
         t = replace(&t, from, &to);
     }
+    // The shipped world's own `[monte_carlo]` table (it runs up to the station) gives way to
+    // this test's.
+    if let Some(a) = t.find("[monte_carlo]")
+        && let Some(b) = t[a..].find("[[docking_stations]]")
+    {
+        t.replace_range(a..a + b, "");
+    }
     t.push_str(extra);
     let path = dir.join("short_docking.toml");
     std::fs::write(&path, t).unwrap();
