@@ -278,6 +278,34 @@ struct Brain {
     last_nav: Option<Navigation>,
 }
 
+impl Brain {
+    /// A brain that has not stepped yet.
+    fn new(
+        controller: Box<dyn Controller>,
+        watches: Vec<Watch>,
+        actuation: Actuation,
+        kind: Kind,
+        rng: Xoshiro256PlusPlus,
+        safe_after_s: f64,
+    ) -> Self {
+        Self {
+            controller,
+            watches,
+            actuation,
+            kind,
+            events: ControlEvents::default(),
+            status: None,
+            command: None,
+            modes: Vec::new(),
+            rng,
+            safe_mode_s: 0.0,
+            blind_unsafe_s: 0.0,
+            safe_after_s,
+            last_nav: None,
+        }
+    }
+}
+
 struct SimVehicle {
     id: VehicleId,
     hull: HullParams,
@@ -556,11 +584,11 @@ impl<'w> Sim<'w> {
                     let blind_distance = params.blind_distance;
                     let controller = DockingController::new(params, autopilot)
                         .map_err(|e| ctl(e.to_string()))?;
-                    Some(Brain {
-                        controller: Box::new(controller),
-                        watches: vec![Watch::new(Watched::Station(station), filter)],
+                    Some(Brain::new(
+                        Box::new(controller),
+                        vec![Watch::new(Watched::Station(station), filter)],
                         actuation,
-                        kind: Kind::Docking(DockingState {
+                        Kind::Docking(DockingState {
                             station,
                             blind_distance,
                             crossed: None,
@@ -570,16 +598,9 @@ impl<'w> Sim<'w> {
                             rim_strike_speed: None,
                             aborts: 0,
                         }),
-                        events: ControlEvents::default(),
-                        status: None,
-                        command: None,
-                        modes: Vec::new(),
                         rng,
-                        safe_mode_s: 0.0,
-                        blind_unsafe_s: 0.0,
-                        safe_after_s: f64::INFINITY,
-                        last_nav: None,
-                    })
+                        f64::INFINITY,
+                    ))
                 }
                 Role::Leader(mission) => {
                     let waypoints: Vec<Waypoint> = match &mission.path {
@@ -628,21 +649,14 @@ impl<'w> Sim<'w> {
                     let (autopilot, actuation) = autopilot_for(v).map_err(ctl)?;
                     let controller = LeaderController::new(waypoints, params, autopilot)
                         .map_err(|e| ctl(e.to_string()))?;
-                    Some(Brain {
-                        controller: Box::new(controller),
-                        watches: Vec::new(),
+                    Some(Brain::new(
+                        Box::new(controller),
+                        Vec::new(),
                         actuation,
-                        kind: Kind::Leader,
-                        events: ControlEvents::default(),
-                        status: None,
-                        command: None,
-                        modes: Vec::new(),
+                        Kind::Leader,
                         rng,
-                        safe_mode_s: 0.0,
-                        blind_unsafe_s: 0.0,
-                        safe_after_s: f64::INFINITY,
-                        last_nav: None,
-                    })
+                        f64::INFINITY,
+                    ))
                 }
                 Role::Follower(formation) => {
                     let Some(camera) = &v.camera else {
@@ -722,21 +736,14 @@ impl<'w> Sim<'w> {
                             ..LinkAccum::default()
                         });
                     }
-                    Some(Brain {
-                        controller: Box::new(controller),
+                    Some(Brain::new(
+                        Box::new(controller),
                         watches,
                         actuation,
-                        kind: Kind::Follower(accums),
-                        events: ControlEvents::default(),
-                        status: None,
-                        command: None,
-                        modes: Vec::new(),
+                        Kind::Follower(accums),
                         rng,
-                        safe_mode_s: 0.0,
-                        blind_unsafe_s: 0.0,
                         safe_after_s,
-                        last_nav: None,
-                    })
+                    ))
                 }
             };
             let h = v.vehicle.hull;
@@ -919,21 +926,35 @@ impl<'w> Sim<'w> {
             .world_from_body)
     }
 
+    /// The lights a watch looks at: the pattern's design and mount, not where it is.
+    fn lights_of(&self, target: Watched) -> Option<&'w shoal_world::world::Lights> {
+        match target {
+            Watched::Station(s) => self.world.stations[s].lights.as_ref(),
+            Watched::Vehicle(j) => self.world.vehicles[j].lights.as_ref(),
+        }
+    }
+
+    /// The name of what a watch looks at (suffix of its recorder paths).
+    fn watched_name(&self, target: Watched) -> &'w str {
+        match target {
+            Watched::Station(s) => &self.world.stations[s].name,
+            Watched::Vehicle(j) => &self.world.vehicles[j].name,
+        }
+    }
+
     /// The pose of what a watch looks at, and its pattern (truth: for rendering and metrics).
     fn watched_lights(
         &self,
         target: Watched,
     ) -> Result<Option<(Pose, &'w shoal_world::world::Lights)>, SimError> {
-        Ok(match target {
-            Watched::Station(s) => self.world.stations[s]
-                .lights
-                .as_ref()
-                .map(|l| (self.world.stations[s].world_from_station, l)),
-            Watched::Vehicle(j) => {
-                let w = self.world_from_body(j)?;
-                self.world.vehicles[j].lights.as_ref().map(|l| (w, l))
-            }
-        })
+        let Some(lights) = self.lights_of(target) else {
+            return Ok(None);
+        };
+        let world_from_carrier = match target {
+            Watched::Station(s) => self.world.stations[s].world_from_station,
+            Watched::Vehicle(j) => self.world_from_body(j)?,
+        };
+        Ok(Some((world_from_carrier, lights)))
     }
 
     /// Where to read the camera of vehicle `k` out: a window around every watched pattern as the
@@ -965,10 +986,7 @@ impl<'w> Sim<'w> {
                 return None;
             }
             // Only the pattern's design and mount are read here, not where the target is.
-            let lights = match w.target {
-                Watched::Station(s) => self.world.stations[s].lights.as_ref(),
-                Watched::Vehicle(j) => self.world.vehicles[j].lights.as_ref(),
-            }?;
+            let lights = self.lights_of(w.target)?;
             let body_from_target = Pose::from_parts(
                 Translation3::from(tr.position_body),
                 nav.attitude.inverse() * tr.nav_from_target,
@@ -1277,7 +1295,7 @@ impl<'w> Sim<'w> {
                 .extend(e.wing_lights_px.iter().map(|p| shift(*p)));
             o.wing_lights
                 .extend(e.wing_lights_px.iter().map(|p| shift(*p)));
-            if let Some((_, l)) = self.watched_lights(b.watches[*wi].target)? {
+            if let Some(l) = self.lights_of(b.watches[*wi].target) {
                 let range = e.camera_from_pattern.translation.vector.norm();
                 o.reprojected_beams.extend(Self::reprojected_beams(
                     &camera.camera,
@@ -1302,10 +1320,7 @@ impl<'w> Sim<'w> {
         let several = f.results.len() > 1;
         for (wi, est, truth) in &f.results {
             let suffix = match (&self.vehicles[k].brain, several) {
-                (Some(b), true) => match b.watches[*wi].target {
-                    Watched::Vehicle(j) => format!("_{}", self.world.vehicles[j].name),
-                    Watched::Station(s) => format!("_{}", self.world.stations[s].name),
-                },
+                (Some(b), true) => format!("_{}", self.watched_name(b.watches[*wi].target)),
                 _ => String::new(),
             };
             if let (Some(e), Some(truth)) = (est, truth) {
@@ -1850,10 +1865,10 @@ impl<'w> Sim<'w> {
             let several = b.watches.len() > 1;
             for w in &b.watches {
                 let Some(tr) = &w.track else { continue };
-                let suffix = match (several, w.target) {
-                    (false, _) => String::new(),
-                    (true, Watched::Vehicle(j)) => format!("_{}", self.world.vehicles[j].name),
-                    (true, Watched::Station(s)) => format!("_{}", self.world.stations[s].name),
+                let suffix = if several {
+                    format!("_{}", self.watched_name(w.target))
+                } else {
+                    String::new()
                 };
                 recorder.scalar(
                     t,
