@@ -17,17 +17,21 @@
 //! - `Align`: LOS at `align_speed`; → `Homing` when `l ≤ homing_lateral` and the heading is within
 //!   `homing_heading` of the axis; abort if `d < min_align_distance` before that.
 //! - `Homing`: LOS at `homing_speed` with the short `homing_lookahead`; abort when the approach
-//!   leaves the cone: `l > max(mouth_radius, d · tan(cone_half_angle))`.
+//!   leaves the cone, `l > max(mouth_radius, d · tan(cone_half_angle))`, unless the course over
+//!   ground brings the capture point back within `mouth_radius` at the mouth.
 //! - `Captured`: the sim's capture flag; the controller stops.
 //! - Abort conditions in `Approach`/`Align`/`Homing`: the track is `Lost` or older than
 //!   `abort_stale_s` (except within `blind_distance` of the mouth in `Homing`, where the camera is
 //!   too close to see the pattern and the prediction is used for up to `terminal_coast_s`); a
 //!   contact without capture (a rim strike).
-//! - `BackOff`: back away to the standoff distance `standoff_distance` on the axis (the mouth
-//!   and axis are frozen in the navigation frame at the abort, so this works without a track):
-//!   a torpedo vehicle goes astern holding the entry heading (a forward U-turn would need a
-//!   turning circle of ~8 m and point the camera away), a fully actuated one flies to the
-//!   standoff point `m + standoff_distance · a` facing the station. `Reorient`: turn to face
+//! - `BackOff`: get back to the standoff distance `standoff_distance` on the axis (the mouth
+//!   and axis are frozen in the navigation frame at the abort, so this works without a track).
+//!   A torpedo vehicle cannot stop or back up in the few metres left (going astern at 0.5 m/s
+//!   from 2.5 m out it still ran into the rim, and a cross current carried it off while it
+//!   crawled astern), so it loops: it turns away from the mouth to the side it was on and
+//!   flies forward on its own navigation to the standoff point displaced `loop_offset` across
+//!   the axis. A fully actuated one flies to the standoff point `m + standoff_distance · a`
+//!   facing the station. `Reorient`: turn to face
 //!   the station until it is tracked with a heading error under `reorient_heading`, then
 //!   `Approach` with one more retry used (a re-orientation longer than `reacquire_timeout_s`
 //!   also uses a retry and backs off again); after `max_retries` retries, `Failed` (stop, hold
@@ -96,20 +100,44 @@ pub struct DockingParams {
     pub homing_lookahead: f64,
     /// Integral LOS gain on the axis (currents; default 0.3).
     pub integral_gain: f64,
-    /// Largest drift (crab) angle fed forward, rad: the LOS gives a course, and the heading
-    /// demand is that course minus the drift angle `β = atan2(v, u)` measured over ground by the
-    /// vehicle's own DVL (Fossen 2011, §10.3: course vs heading control), so a cross current is
-    /// compensated at once instead of by the slow integral. 0 disables it (default: 0; a
-    /// turning torpedo's own sideslip fed forward raised the docking world's entry heading
-    /// error from 3.6° to 8.6°).
+    /// Largest crab angle fed forward, rad. The LOS gives a course over ground; the heading
+    /// demand is that course turned into the current by the crab angle `asin(c⊥ / U)` (`c⊥` the
+    /// current across the course, `U` the speed through the water; Fossen 2011, §10.3: course
+    /// vs heading), so a cross current is compensated at once instead of by the slow integral.
+    /// The current is the vehicle's own: DVL bottom track minus water track
+    /// ([`Navigation::current_nav`]), low-passed; without a water track nothing is fed forward.
+    /// 0 disables it (default 35°). The drift angle `atan2(v, u)` was tried first and rejected:
+    /// it contains a turning torpedo's own sideslip, and fed forward it raised the docking
+    /// world's entry heading error from 3.6° to 8.6°.
     pub max_crab_angle: f64,
+    /// Time constant of the low-pass on the current estimate, s (default 2).
+    pub current_time_constant_s: f64,
+    /// Above this measured current across the axis the integral LOS is off (the crab
+    /// feed-forward compensates), m/s (default 0.05).
+    pub integral_max_current: f64,
     /// `d` at which approach becomes align, m (default 8).
     pub align_distance: f64,
     /// Lateral offset (m) and heading error (rad) to start homing (defaults 0.3 m, 10°).
     pub homing_lateral: f64,
     pub homing_heading: f64,
-    /// Abort if still not aligned this close, m (default 2.5).
+    /// Still not aligned this close (m, default 2.5): commit to homing when the capture point is
+    /// within `homing_lateral` of the axis, or its course over ground would bring it there at the
+    /// mouth (the funnel's cone guides the rest), else abort. A
+    /// torpedo vehicle cannot stop in this distance, so it turns away from the mouth after an
+    /// abort and loops back (see `loop_offset`).
     pub min_align_distance: f64,
+    /// A torpedo vehicle's retry loop: after an abort it turns away from the mouth to the side
+    /// it was already on and flies (forward, on its own navigation, the station out of view) to
+    /// the standoff point displaced this far across the axis, m (default 6: about its turning
+    /// radius, so the turn back towards the station ends near the axis).
+    pub loop_offset: f64,
+    /// Half-width of the heading sweep while the station has never been seen, rad (default
+    /// 45°): the vehicle turns upstream first (where the current leaves the station), then to
+    /// the other side, widening by this much each time up to ±180°.
+    pub search_sweep: f64,
+    /// The sweep starts after this long without any sighting, s (default 1: a visible station
+    /// gives a tentative track within a few frames).
+    pub search_sweep_after_s: f64,
     /// Cone half-angle of the homing corridor, rad (default 15°).
     pub cone_half_angle: f64,
     /// Mouth radius: the corridor's half-width at the mouth, m (default 0.4).
@@ -127,10 +155,9 @@ pub struct DockingParams {
     pub standoff_distance: f64,
     /// Standoff point reached within this radius, m (default 3).
     pub standoff_radius: f64,
-    /// Back-off speed, m/s: a torpedo vehicle backs off *astern* at this speed holding the entry
-    /// heading, so its camera keeps the station in view (default 0.5); a fully actuated one
-    /// flies to the standoff point. Re-orientation speed, m/s (default 1.0: the fins need flow
-    /// to turn a torpedo vehicle).
+    /// Back-off speed of a fully actuated vehicle flying to the standoff point, m/s (default
+    /// 0.5). Re-orientation speed, m/s (default 1.0: the fins need flow to turn a torpedo
+    /// vehicle); a torpedo vehicle also loops back at this speed.
     pub backoff_speed: f64,
     pub reorient_speed: f64,
     /// Largest angle between the heading demand and the bearing to the mouth in approach and
@@ -163,11 +190,16 @@ impl DockingParams {
             lookahead: 5.0,
             homing_lookahead: 3.0,
             integral_gain: 0.3,
-            max_crab_angle: 0.0,
+            max_crab_angle: 35f64.to_radians(),
+            current_time_constant_s: 2.0,
+            integral_max_current: 0.05,
             align_distance: 8.0,
             homing_lateral: 0.3,
             homing_heading: 10f64.to_radians(),
             min_align_distance: 2.5,
+            loop_offset: 6.0,
+            search_sweep: 45f64.to_radians(),
+            search_sweep_after_s: 1.0,
             cone_half_angle: 15f64.to_radians(),
             mouth_radius: 0.4,
             abort_stale_s: 1.0,
@@ -242,12 +274,35 @@ impl DockingParams {
                 self.max_bearing_to_station,
             ),
             ("docking.reacquire_timeout_s", self.reacquire_timeout_s),
+            (
+                "docking.current_time_constant_s",
+                self.current_time_constant_s,
+            ),
         ] {
             check_positive(w, x)?;
         }
         check_range("docking.integral_gain", self.integral_gain, 0.0, 100.0)?;
         check_range("docking.max_crab_angle", self.max_crab_angle, 0.0, 1.2)?;
         check_range("docking.reorient_speed", self.reorient_speed, 0.0, 10.0)?;
+        check_range("docking.loop_offset", self.loop_offset, 0.0, 1e3)?;
+        check_range(
+            "docking.search_sweep_after_s",
+            self.search_sweep_after_s,
+            0.0,
+            1e3,
+        )?;
+        check_range(
+            "docking.integral_max_current",
+            self.integral_max_current,
+            0.0,
+            1e3,
+        )?;
+        check_range(
+            "docking.search_sweep",
+            self.search_sweep,
+            0.0,
+            std::f64::consts::PI,
+        )?;
         check_range(
             "docking.min_align_distance",
             self.min_align_distance,
@@ -337,6 +392,15 @@ pub struct DockingController {
     last_fresh_t: Option<f64>,
     /// Phase history for logging.
     history: Vec<DockingPhase>,
+    /// Low-passed current estimate, NED m/s (`None` until the first water-track sample).
+    current: Option<Vector3<f64>>,
+    /// The heading sweep before the first sighting: (centre heading rad, current side ±1,
+    /// current half-width rad, depth m).
+    sweep: Option<(f64, f64, f64, f64)>,
+    /// Side (±1, starboard of the entry direction) a torpedo vehicle loops to after an abort.
+    swerve_side: f64,
+    /// Has the station ever been seen (a tentative track or better)?
+    seen: bool,
 }
 
 impl DockingController {
@@ -356,6 +420,10 @@ impl DockingController {
             phase_t: 0.0,
             last_fresh_t: None,
             history: vec![DockingPhase::Searching],
+            current: None,
+            sweep: None,
+            swerve_side: 1.0,
+            seen: false,
         })
     }
 
@@ -400,8 +468,17 @@ impl DockingController {
         why: &str,
     ) {
         if let Some(g) = geo {
-            self.standoff_nav =
-                Some(nav.position + g.mouth + g.axis * self.params.standoff_distance);
+            self.swerve_side = if g.cross_track < 0.0 { -1.0 } else { 1.0 };
+            // Starboard of the entry direction, horizontal.
+            let across = Vector3::new(-g.entry_heading.sin(), g.entry_heading.cos(), 0.0);
+            let offset = if self.autopilot.is_holonomic() {
+                0.0
+            } else {
+                self.swerve_side * self.params.loop_offset
+            };
+            self.standoff_nav = Some(
+                nav.position + g.mouth + g.axis * self.params.standoff_distance + across * offset,
+            );
             self.mouth_nav = Some(nav.position + g.mouth);
             self.axis_nav = Some(g.axis);
         } else if self.standoff_nav.is_none() {
@@ -433,7 +510,19 @@ impl DockingController {
         lookahead: f64,
         dt: f64,
     ) -> Demand {
-        let sigma = self.params.integral_gain;
+        // With a measured cross current the crab feed-forward does the integral's work; the
+        // integral then only winds up in the turn-in transient and overshoots (docking_coastal:
+        // 28/40 → 36/40 on the world's goals without it), so it is off above `integral_max_current`.
+        let measured_cross = self.current.map_or(0.0, |c| {
+            (-c.x * g.entry_heading.sin() + c.y * g.entry_heading.cos()).abs()
+        });
+        let sigma = if self.params.max_crab_angle > 0.0
+            && measured_cross > self.params.integral_max_current
+        {
+            0.0
+        } else {
+            self.params.integral_gain
+        };
         let e = g.cross_track;
         // Conditional integration near the axis only (anti-windup, as in guidance).
         if sigma > 0.0 && dt > 0.0 && e.abs() < 1.0 {
@@ -454,18 +543,65 @@ impl DockingController {
             };
         }
         let course = g.entry_heading - ((e + sigma * self.y_int) / lookahead).atan();
-        let v = nav.velocity_body;
-        let crab = if v.x > 0.2 {
-            v.y.atan2(v.x)
-                .clamp(-self.params.max_crab_angle, self.params.max_crab_angle)
-        } else {
-            0.0
-        };
+        let heading = wrap_angle(course - self.crab(course, nav, speed));
         Demand::Course {
             speed,
-            heading: wrap_angle(course - crab),
+            heading,
             depth: g.depth_demand,
         }
+    }
+
+    /// The heading sweep of a torpedo vehicle that has not yet seen the station (see
+    /// [`DockingParams::search_sweep`]), at the lost-track hold speed.
+    fn sweep_demand(&mut self, nav: &Navigation) -> Demand {
+        let p = self.params;
+        let yaw = nav.yaw();
+        let (centre, side, width, depth) = *self.sweep.get_or_insert_with(|| {
+            // Upstream first: the current carries the vehicle past the station downstream.
+            let side = match self.current {
+                Some(c) if c.xy().norm() > 0.02 => {
+                    let across = -c.x * yaw.sin() + c.y * yaw.cos();
+                    if across > 0.0 { -1.0 } else { 1.0 }
+                }
+                _ => 1.0,
+            };
+            (yaw, side, p.search_sweep, nav.depth)
+        });
+        let target = wrap_angle(centre + side * width);
+        if wrap_angle(target - yaw).abs() < 3f64.to_radians() {
+            let wider = (width + p.search_sweep).min(std::f64::consts::PI);
+            self.sweep = Some((centre, -side, wider, depth));
+        }
+        Demand::Course {
+            speed: p.lost.min_speed.max(p.lost.search_speed),
+            heading: target,
+            depth,
+        }
+    }
+
+    /// Low-pass the vehicle's own current measurement.
+    fn update_current(&mut self, nav: &Navigation, dt: f64) {
+        let Some(m) = nav.current_nav() else {
+            return;
+        };
+        let m = Vector3::new(m.x, m.y, 0.0);
+        self.current = Some(match self.current {
+            Some(c) if dt > 0.0 => c + (m - c) * (dt / (self.params.current_time_constant_s + dt)),
+            Some(c) => c,
+            None => m,
+        });
+    }
+
+    /// The crab angle that holds `course` over ground in the estimated current at `speed`
+    /// through the water, rad (heading = course − crab).
+    fn crab(&self, course: f64, nav: &Navigation, speed: f64) -> f64 {
+        let lim = self.params.max_crab_angle;
+        let Some(c) = self.current.filter(|_| lim > 0.0) else {
+            return 0.0;
+        };
+        let u = nav.water_velocity_body.map_or(speed, |w| w.x).max(0.2);
+        let across = -c.x * course.sin() + c.y * course.cos();
+        (across / u).clamp(-lim.sin(), lim.sin()).asin()
     }
 }
 
@@ -476,12 +612,15 @@ impl Controller for DockingController {
         let mut notes = Vec::new();
         let track = input.track(p.station);
         let tracking = track.is_some_and(|t| t.state == TrackState::Tracking);
+        // Any sighting, even a tentative one, ends the sweep's excuse.
+        self.seen |= track.is_some_and(|t| t.state != TrackState::Lost);
         if let Some(t) = track
             && t.state == TrackState::Tracking
             && t.staleness <= p.lost.fresh_s
         {
             self.last_fresh_t = Some(input.t);
         }
+        self.update_current(nav, input.dt);
         let phase_before = self.phase;
         // The prediction, even of a track the filter calls lost: homing inside the blind zone
         // coasts on it (the camera is too close to see the lights).
@@ -514,7 +653,18 @@ impl Controller for DockingController {
                 } else if stale && !in_blind {
                     self.abort(geo.as_ref(), nav, &mut notes, "station estimate lost");
                 } else if let Some(g) = geo {
-                    let heading_err = wrap_angle(g.entry_heading - nav.yaw()).abs();
+                    // Against the heading that holds the entry course in the current.
+                    let crab = self.crab(g.entry_heading, nav, p.homing_speed);
+                    let heading_err = wrap_angle(g.entry_heading - crab - nav.yaw()).abs();
+                    // Cross-track at the mouth if the course over ground were held (within 45°
+                    // of the entry direction; otherwise no prediction).
+                    let v = nav.velocity_nav();
+                    let course_err = wrap_angle(v.y.atan2(v.x) - g.entry_heading);
+                    let predicted_miss = if course_err.abs() < std::f64::consts::FRAC_PI_4 {
+                        g.cross_track + g.distance.max(0.0) * course_err.tan()
+                    } else {
+                        f64::INFINITY
+                    };
                     match self.phase {
                         DockingPhase::Approach if g.distance <= p.align_distance => {
                             self.enter(DockingPhase::Align, &mut notes, "near the axis entry");
@@ -523,14 +673,30 @@ impl Controller for DockingController {
                             if g.lateral <= p.homing_lateral && heading_err <= p.homing_heading {
                                 self.enter(DockingPhase::Homing, &mut notes, "aligned");
                             } else if g.distance < p.min_align_distance {
-                                self.abort(geo.as_ref(), nav, &mut notes, "not aligned in time");
+                                if g.lateral <= p.homing_lateral
+                                    || predicted_miss.abs() <= p.homing_lateral
+                                {
+                                    self.enter(
+                                        DockingPhase::Homing,
+                                        &mut notes,
+                                        "committed on the axis",
+                                    );
+                                } else {
+                                    self.abort(
+                                        geo.as_ref(),
+                                        nav,
+                                        &mut notes,
+                                        "not aligned in time",
+                                    );
+                                }
                             }
                         }
                         DockingPhase::Homing => {
                             let corridor = p
                                 .mouth_radius
                                 .max(g.distance.max(0.0) * p.cone_half_angle.tan());
-                            if g.lateral > corridor {
+                            // Off the cone and not converging back onto the mouth.
+                            if g.lateral > corridor && predicted_miss.abs() > p.mouth_radius {
                                 self.abort(geo.as_ref(), nav, &mut notes, "left the cone");
                             }
                         }
@@ -539,19 +705,10 @@ impl Controller for DockingController {
                 }
             }
             DockingPhase::BackOff => {
-                let reached = if self.autopilot.is_holonomic() {
-                    self.standoff_nav
-                        .is_some_and(|s| (s - nav.position).xy().norm() <= p.standoff_radius)
-                } else {
-                    // Astern along the axis until the capture point is at the standoff distance.
-                    match (self.mouth_nav, self.axis_nav) {
-                        (Some(m), Some(a)) => {
-                            let c = nav.position + nav.attitude * p.capture_point_in_body;
-                            (c - m).dot(&a) >= p.standoff_distance
-                        }
-                        _ => true,
-                    }
-                };
+                let reached = self
+                    .standoff_nav
+                    .is_none_or(|s| (s - nav.position).xy().norm() <= p.standoff_radius)
+                    || input.t - self.phase_t > p.reacquire_timeout_s;
                 if reached {
                     self.enter(DockingPhase::Reorient, &mut notes, "standoff reached");
                 }
@@ -582,6 +739,13 @@ impl Controller for DockingController {
             heading: nav.yaw(),
         };
         let demand = match self.phase {
+            DockingPhase::Searching
+                if !self.seen
+                    && !self.autopilot.is_holonomic()
+                    && input.t - self.phase_t > p.search_sweep_after_s =>
+            {
+                self.sweep_demand(nav)
+            }
             DockingPhase::Searching => self
                 .supervisor
                 .assess(input.t, nav, track)
@@ -617,12 +781,20 @@ impl Controller for DockingController {
                 None => hold,
             },
             DockingPhase::BackOff if !self.autopilot.is_holonomic() => {
-                let a = self
-                    .axis_nav
-                    .unwrap_or_else(|| -(nav.attitude * Vector3::x()));
+                // Fly forward to the standoff point; while it lies far behind, turn to the
+                // loop's side (away from the mouth) rather than the shorter way.
+                let s = self.standoff_nav.unwrap_or(nav.position);
+                let d = s - nav.position;
+                let course = d.y.atan2(d.x);
+                let yaw = nav.yaw();
+                let heading = if wrap_angle(course - yaw).abs() > std::f64::consts::FRAC_PI_2 {
+                    wrap_angle(yaw + self.swerve_side * std::f64::consts::FRAC_PI_3)
+                } else {
+                    wrap_angle(course - self.crab(course, nav, p.reorient_speed))
+                };
                 Demand::Course {
-                    speed: -p.backoff_speed,
-                    heading: (-a.y).atan2(-a.x),
+                    speed: p.reorient_speed.max(p.lost.min_speed),
+                    heading,
                     depth: self.backoff_depth,
                 }
             }
@@ -888,8 +1060,10 @@ mod tests {
     }
 
     /// Giving up: when every estimate is 1.2 m off sideways, the vehicle homes on the wrong
-    /// axis and strikes the rim (contact without capture) — every time; after `max_retries` = 2
-    /// retries the third abort fails the docking and the propeller stops.
+    /// axis and strikes the rim (contact without capture); no retry docks, and after
+    /// `max_retries` = 2 retries the docking fails and the propeller stops. (In this test model
+    /// the loop back ends 6 m off the axis inside the vehicle's turning circle, and the
+    /// re-orientation circles the station until its timeout: that also uses a retry.)
     #[test]
     fn gives_up_after_max_retries() {
         use DockingPhase::*;
@@ -910,13 +1084,19 @@ mod tests {
         eprintln!("{h:?}");
         assert_eq!(h.last(), Some(&Failed));
         assert_eq!(r.controller.retries(), 2);
-        assert_eq!(h.iter().filter(|p| **p == BackOff).count(), 2);
-        let strikes = r
+        let aborts = r
             .notes
             .iter()
-            .filter(|n| n.contains("contact without capture"))
-            .count();
-        assert_eq!(strikes, 3, "{:?}", r.notes);
+            .filter(|n| n.contains("→ docking_backoff") || n.contains("→ docking_failed"))
+            .collect::<Vec<_>>();
+        assert_eq!(aborts.len(), 3, "{:?}", r.notes);
+        assert!(aborts[0].contains("contact without capture"), "{aborts:?}");
+        assert!(
+            aborts
+                .iter()
+                .all(|n| n.contains("contact without capture") || n.contains("not re-acquired")),
+            "{aborts:?}"
+        );
         assert!(!h.contains(&Captured));
         assert!(matches!(
             r.final_command,

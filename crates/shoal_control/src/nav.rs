@@ -20,6 +20,9 @@ pub struct Navigation {
     pub velocity_body: Vector3<f64>,
     /// Angular rates in the body frame `[p, q, r]`, rad/s (gyros).
     pub angular_velocity_body: Vector3<f64>,
+    /// Velocity through the water in the body frame, m/s (DVL water track), when the vehicle
+    /// measures it; with [`Navigation::velocity_body`] it gives the current.
+    pub water_velocity_body: Option<Vector3<f64>>,
 }
 
 impl Navigation {
@@ -40,6 +43,7 @@ impl Navigation {
             attitude: rotation_from_euler(roll, pitch, yaw),
             velocity_body,
             angular_velocity_body,
+            water_velocity_body: None,
         }
     }
 
@@ -67,6 +71,15 @@ impl Navigation {
         self.attitude * self.velocity_body
     }
 
+    /// The water current in the NED frame, m/s: velocity over ground minus velocity through the
+    /// water (bottom track minus water track). `None` without a water track. Unlike the drift
+    /// angle `atan2(v, u)` it does not include the vehicle's own sideslip in a turn.
+    #[must_use]
+    pub fn current_nav(&self) -> Option<Vector3<f64>> {
+        self.water_velocity_body
+            .map(|w| self.attitude * (self.velocity_body - w))
+    }
+
     /// Surge speed `u`, m/s.
     #[must_use]
     pub fn surge(&self) -> f64 {
@@ -81,6 +94,9 @@ impl Navigation {
             && self.attitude.coords.iter().all(|x| x.is_finite())
             && self.velocity_body.iter().all(|x| x.is_finite())
             && self.angular_velocity_body.iter().all(|x| x.is_finite())
+            && self
+                .water_velocity_body
+                .is_none_or(|w| w.iter().all(|x| x.is_finite()))
     }
 }
 
@@ -92,6 +108,7 @@ impl Default for Navigation {
             attitude: UnitQuaternion::identity(),
             velocity_body: Vector3::zeros(),
             angular_velocity_body: Vector3::zeros(),
+            water_velocity_body: None,
         }
     }
 }
@@ -119,5 +136,32 @@ mod tests {
         );
         assert_relative_eq!(n.yaw(), std::f64::consts::FRAC_PI_2, epsilon = 1e-12);
         assert!(n.is_finite());
+    }
+
+    /// Bottom track minus water track is the current, in NED; no water track, no current.
+    #[test]
+    fn current_from_bottom_and_water_track() {
+        let mut n = Navigation::from_euler(
+            Vector3::zeros(),
+            0.0,
+            0.0,
+            -0.25,
+            // Heading 0.25 rad west of north, 1 m/s through the water, a 0.25 m/s current east.
+            Vector3::new(
+                0.25f64.cos() + 0.25 * (-0.25f64).sin(),
+                0.25 * 0.25f64.cos(),
+                0.0,
+            ) * 1.0,
+            Vector3::zeros(),
+        );
+        assert!(n.current_nav().is_none());
+        let over_ground = n.velocity_body;
+        n.water_velocity_body = Some(Vector3::new(1.0, 0.0, 0.0));
+        let c = n.current_nav().unwrap();
+        let expected = n.attitude * over_ground - n.attitude * Vector3::x();
+        assert_relative_eq!(c, expected, epsilon = 1e-12);
+        assert!(n.is_finite());
+        n.water_velocity_body = Some(Vector3::new(f64::NAN, 0.0, 0.0));
+        assert!(!n.is_finite());
     }
 }

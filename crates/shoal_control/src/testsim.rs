@@ -54,6 +54,7 @@ impl Torpedo {
             attitude: att,
             velocity_body: att.inverse() * self.velocity_nav(),
             angular_velocity_body: Vector3::new(0.0, self.q, self.r),
+            water_velocity_body: Some(Vector3::new(self.u, 0.0, 0.0)),
         }
     }
 
@@ -123,6 +124,7 @@ impl Holonomic {
             attitude: att,
             velocity_body: att.inverse() * self.velocity_nav(),
             angular_velocity_body: Vector3::new(0.0, 0.0, self.r),
+            water_velocity_body: Some(self.v),
         }
     }
 

@@ -79,9 +79,10 @@ pub struct DockingMetrics {
     pub station: String,
     pub outcome: DockingOutcome,
     pub captured_at: Option<f64>,
-    /// Lateral offset of the nose from the station axis when it crossed the mouth plane, m (truth).
+    /// Lateral offset of the nose from the station axis when it last crossed the mouth plane
+    /// inward (the entry of the final approach), m (truth).
     pub lateral_error_at_mouth_m: Option<f64>,
-    /// Angle between the vehicle's axis and the station axis at the mouth crossing, rad (truth).
+    /// Angle between the vehicle's axis and the station axis at that crossing, rad (truth).
     pub entry_heading_error_rad: Option<f64>,
     pub touched_rim: bool,
     /// Fastest speed of the hull relative to the station at the start of a rim contact, m/s.
@@ -270,6 +271,8 @@ struct Brain {
     modes: Vec<String>,
     /// Navigation-sensor noise.
     rng: Xoshiro256PlusPlus,
+    /// The DVL water track's noise (its own stream, see [`Sim::navigation`]).
+    water_track_rng: Xoshiro256PlusPlus,
     safe_mode_s: f64,
     blind_unsafe_s: f64,
     /// Blind time after which the controller should be in its safe behaviour, s.
@@ -297,6 +300,9 @@ impl Brain {
             status: None,
             command: None,
             modes: Vec::new(),
+            water_track_rng: Xoshiro256PlusPlus::seed_from_u64(rand::RngExt::random(
+                &mut rng.clone(),
+            )),
             rng,
             safe_mode_s: 0.0,
             blind_unsafe_s: 0.0,
@@ -415,7 +421,7 @@ pub fn build_dynamics(world: &World) -> Result<Built, SimError> {
                 center_x: h.center_x,
             },
             world_from_body: v.world_from_body,
-            nu: v.nu,
+            nu: over_ground_from_water(world, v),
             actuators: None,
         })?;
         dynamics.set_command(id, v.commands.at(0.0).clone())?;
@@ -443,6 +449,22 @@ pub fn build_dynamics(world: &World) -> Result<Built, SimError> {
         stations.push((id, p));
     }
     Ok((dynamics, ids, stations))
+}
+
+/// A vehicle's initial body velocity over ground: the world file gives it through the water
+/// (a vehicle cruising at the start, with no sideslip through the water in a cross current), so
+/// the current at the start position is added.
+fn over_ground_from_water(world: &World, v: &WorldVehicle) -> nalgebra::Vector6<f64> {
+    let r = v.world_from_body.rotation;
+    let current = world
+        .current
+        .velocity_at(v.world_from_body.translation.vector.z);
+    let mut nu = v.nu;
+    let c = r.inverse_transform_vector(&current);
+    for i in 0..3 {
+        nu[i] += c[i];
+    }
+    nu
 }
 
 /// Margin between the camera's half field of view and the docking controller's largest bearing
@@ -1201,6 +1223,7 @@ impl<'w> Sim<'w> {
         let mut attitude = s.world_from_body.rotation;
         let mut depth = p.z;
         let mut vel = Vector3::new(s.nu[0], s.nu[1], s.nu[2]);
+        let mut water = Vector3::new(s.nu_r[0], s.nu_r[1], s.nu_r[2]);
         if let Some(b) = self.vehicles[k].brain.as_mut() {
             let mut n = || -> f64 { StandardNormal.sample(&mut b.rng) };
             depth += noise.depth_sigma_m * n();
@@ -1209,12 +1232,19 @@ impl<'w> Sim<'w> {
                     * attitude;
             vel += Vector3::new(n(), n(), n()) * noise.velocity_sigma_mps;
         }
+        if let Some(b) = self.vehicles[k].brain.as_mut() {
+            // The DVL's water track, as noisy as its bottom track, from its own stream: adding
+            // this sensor left the other sensors' noise as it was.
+            let mut n = || -> f64 { StandardNormal.sample(&mut b.water_track_rng) };
+            water += Vector3::new(n(), n(), n()) * noise.velocity_sigma_mps;
+        }
         Ok(Navigation {
             position: p,
             depth,
             attitude,
             velocity_body: vel,
             angular_velocity_body: Vector3::new(s.nu[3], s.nu[4], s.nu[5]),
+            water_velocity_body: Some(water),
         })
     }
 
@@ -1630,8 +1660,9 @@ impl<'w> Sim<'w> {
             };
             let x = nose.x - mouth_x;
             let lateral = nose.y.hypot(nose.z);
-            if d.crossed.is_none()
-                && let Some((px, pl)) = d.prev_nose_x
+            // Every inward crossing overwrites the last: a pass beside the mouth on an aborted
+            // approach does not count as the entry of a later retry.
+            if let Some((px, pl)) = d.prev_nose_x
                 && px > 0.0
                 && x <= 0.0
             {

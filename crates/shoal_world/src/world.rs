@@ -26,7 +26,7 @@
 //! roll_deg = 0.0               # ZYX Euler angles (defaults 0)
 //! pitch_deg = 0.0
 //! yaw_deg = 0.0
-//! velocity = [0.0, 0.0, 0.0]   # body frame u, v, w (m/s)
+//! velocity = [0.0, 0.0, 0.0]   # body frame u, v, w through the water (m/s; a current adds)
 //! angular_velocity_deg_s = [0.0, 0.0, 0.0]   # body frame p, q, r
 //! trim_neutral = false         # set buoyancy = weight (a trimmed vehicle)
 //! [vehicles.commands]          # open loop, held from t = 0
@@ -321,7 +321,7 @@ pub struct WorldVehicle {
     pub vehicle: VehicleFile,
     /// Initial pose, world (NED) from body.
     pub world_from_body: Isometry3<f64>,
-    /// Initial body velocity.
+    /// Initial body velocity through the water (the simulation adds the current at the start).
     pub nu: Vector6<f64>,
     pub commands: CommandSchedule,
     /// What drives the vehicle (`OpenLoop`: the command schedule).
