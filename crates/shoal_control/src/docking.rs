@@ -15,7 +15,9 @@
 //!   `max_bearing_to_station` of the bearing to the mouth so the lights stay in view;
 //!   → `Align` when `d ≤ align_distance`.
 //! - `Align`: LOS at `align_speed`; → `Homing` when `l ≤ homing_lateral` and the heading is within
-//!   `homing_heading` of the axis; abort if `d < min_align_distance` before that.
+//!   `homing_heading` of the axis. Abort early (`d < early_abort_distance`) when far off the
+//!   axis on a course that misses the mouth, while a torpedo vehicle can still turn away; at
+//!   `d < min_align_distance` commit to homing if on or converging onto the axis, else abort.
 //! - `Homing`: LOS at `homing_speed` with the short `homing_lookahead`; abort when the approach
 //!   leaves the cone, `l > max(mouth_radius, d · tan(cone_half_angle))`, unless the course over
 //!   ground brings the capture point back within `mouth_radius` at the mouth.
@@ -126,6 +128,12 @@ pub struct DockingParams {
     /// torpedo vehicle cannot stop in this distance, so it turns away from the mouth after an
     /// abort and loops back (see `loop_offset`).
     pub min_align_distance: f64,
+    /// A torpedo vehicle aborts early, while it can still turn away from the station (default
+    /// 4.5 m; at 2.5 m a REMUS at 0.8 m/s could not and was carried into the rim): within this
+    /// distance in `Align`, more than `early_abort_lateral` (default 0.6 m) off the axis and a
+    /// course over ground that misses the mouth by more than `mouth_radius`.
+    pub early_abort_distance: f64,
+    pub early_abort_lateral: f64,
     /// A torpedo vehicle's retry loop: after an abort it turns away from the mouth to the side
     /// it was already on and flies (forward, on its own navigation, the station out of view) to
     /// the standoff point displaced this far across the axis, m (default 6: about its turning
@@ -198,6 +206,8 @@ impl DockingParams {
             homing_heading: 10f64.to_radians(),
             min_align_distance: 2.5,
             loop_offset: 6.0,
+            early_abort_distance: 4.5,
+            early_abort_lateral: 0.6,
             search_sweep: 45f64.to_radians(),
             search_sweep_after_s: 1.0,
             cone_half_angle: 15f64.to_radians(),
@@ -285,6 +295,18 @@ impl DockingParams {
         check_range("docking.max_crab_angle", self.max_crab_angle, 0.0, 1.2)?;
         check_range("docking.reorient_speed", self.reorient_speed, 0.0, 10.0)?;
         check_range("docking.loop_offset", self.loop_offset, 0.0, 1e3)?;
+        check_range(
+            "docking.early_abort_distance",
+            self.early_abort_distance,
+            0.0,
+            1e3,
+        )?;
+        check_range(
+            "docking.early_abort_lateral",
+            self.early_abort_lateral,
+            0.0,
+            1e3,
+        )?;
         check_range(
             "docking.search_sweep_after_s",
             self.search_sweep_after_s,
@@ -672,6 +694,12 @@ impl Controller for DockingController {
                         DockingPhase::Align => {
                             if g.lateral <= p.homing_lateral && heading_err <= p.homing_heading {
                                 self.enter(DockingPhase::Homing, &mut notes, "aligned");
+                            } else if !self.autopilot.is_holonomic()
+                                && g.distance < p.early_abort_distance
+                                && g.lateral > p.early_abort_lateral
+                                && predicted_miss.abs() > p.mouth_radius
+                            {
+                                self.abort(geo.as_ref(), nav, &mut notes, "will miss the mouth");
                             } else if g.distance < p.min_align_distance {
                                 if g.lateral <= p.homing_lateral
                                     || predicted_miss.abs() <= p.homing_lateral

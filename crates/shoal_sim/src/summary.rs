@@ -87,21 +87,10 @@ impl crate::Sim<'_> {
                     m.phases.last().map_or("none", String::as_str)
                 ));
             }
-            if let (Some(limit), Some(l)) = (goal.and_then(|g| g.max_lateral_error_m), lat)
-                && l > limit
-            {
+            let failures = docking_goal_failures(m, goal);
+            if !failures.is_empty() {
                 s.success = false;
-                s.reasons
-                    .push(format!("lateral error at the mouth {l:.3} m > {limit} m"));
-            }
-            if let (Some(limit), Some(h)) = (goal.and_then(|g| g.max_heading_error_rad), head)
-                && h > limit.to_degrees()
-            {
-                s.success = false;
-                s.reasons.push(format!(
-                    "entry heading error {h:.2}° > {:.1}°",
-                    limit.to_degrees()
-                ));
+                s.reasons.extend(failures);
             }
             // Headline figures: the first docking vehicle under plain names, others prefixed.
             let prefix = if i == 0 {
@@ -374,5 +363,89 @@ impl crate::Sim<'_> {
                 followers.len()
             ));
         }
+    }
+}
+
+/// What a docking vehicle missed of the world's goal (empty: met): the lateral error and the
+/// entry heading error at the mouth, and the fastest rim strike.
+fn docking_goal_failures(
+    m: &crate::DockingMetrics,
+    goal: Option<&shoal_world::world::Goal>,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    let Some(goal) = goal else {
+        return out;
+    };
+    if let (Some(limit), Some(l)) = (goal.max_lateral_error_m, m.lateral_error_at_mouth_m)
+        && l > limit
+    {
+        out.push(format!("lateral error at the mouth {l:.3} m > {limit} m"));
+    }
+    if let (Some(limit), Some(h)) = (goal.max_heading_error_rad, m.entry_heading_error_rad)
+        && h > limit
+    {
+        out.push(format!(
+            "entry heading error {:.2}° > {:.1}°",
+            h.to_degrees(),
+            limit.to_degrees()
+        ));
+    }
+    if let (Some(limit), Some(v)) = (goal.max_rim_strike_speed_mps, m.rim_strike_speed_mps)
+        && v > limit
+    {
+        out.push(format!("rim strike at {v:.2} m/s > {limit} m/s"));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn metrics() -> crate::DockingMetrics {
+        crate::DockingMetrics {
+            vehicle: "remus".into(),
+            station: "dock".into(),
+            outcome: shoal_dynamics::DockingOutcome::Captured,
+            captured_at: Some(10.0),
+            lateral_error_at_mouth_m: Some(0.1),
+            entry_heading_error_rad: Some(3f64.to_radians()),
+            touched_rim: false,
+            rim_strike_speed_mps: None,
+            aborts: 0,
+            frames: 100,
+            detections: 80,
+            frames_beyond_blind: 80,
+            detections_beyond_blind: 80,
+            phases: Vec::new(),
+        }
+    }
+
+    /// Each goal key fails the run only when its figure is over the limit; a key that is not
+    /// set is not checked; a strike below the limit passes.
+    #[test]
+    fn docking_goal_keys_are_enforced() {
+        let goal = shoal_world::world::Goal {
+            max_lateral_error_m: Some(0.15),
+            max_heading_error_rad: Some(5f64.to_radians()),
+            max_rim_strike_speed_mps: Some(0.5),
+            ..shoal_world::world::Goal::default()
+        };
+        assert!(docking_goal_failures(&metrics(), Some(&goal)).is_empty());
+        let mut m = metrics();
+        m.rim_strike_speed_mps = Some(0.4);
+        assert!(docking_goal_failures(&m, Some(&goal)).is_empty());
+        m.rim_strike_speed_mps = Some(0.9);
+        m.lateral_error_at_mouth_m = Some(0.2);
+        m.entry_heading_error_rad = Some(6f64.to_radians());
+        let f = docking_goal_failures(&m, Some(&goal));
+        assert_eq!(f.len(), 3, "{f:?}");
+        assert!(f[2].contains("rim strike at 0.90 m/s"), "{f:?}");
+        assert!(docking_goal_failures(&m, None).is_empty());
+        let strike_only = shoal_world::world::Goal {
+            max_rim_strike_speed_mps: Some(0.5),
+            ..shoal_world::world::Goal::default()
+        };
+        assert_eq!(docking_goal_failures(&m, Some(&strike_only)).len(), 1);
     }
 }

@@ -407,8 +407,8 @@ pub struct WorldStation {
     pub lights: Option<Lights>,
 }
 
-/// What success means for an open-loop run.
-#[derive(Debug, Clone, PartialEq)]
+/// What success means for a run (`Default`: no goal set).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Goal {
     pub steady_speed_mps: Option<f64>,
     pub speed_tolerance: f64,
