@@ -51,6 +51,12 @@ use crate::nav::Navigation;
 use crate::safety::{LostTrackParams, LostTrackSupervisor};
 use crate::{ControlError, check_positive, check_range, wrap_angle};
 
+/// The horizontal component of `v` (NED) to starboard of `heading`, i.e. across a course of
+/// that heading (+ to starboard).
+fn starboard_of(v: &Vector3<f64>, heading: f64) -> f64 {
+    -v.x * heading.sin() + v.y * heading.cos()
+}
+
 /// The docking phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DockingPhase {
@@ -377,7 +383,7 @@ impl DockingGeometry {
         let lat = m2c - axis * distance;
         let entry_heading = (-axis.y).atan2(-axis.x);
         // Horizontal cross-track from the line through the mouth along the entry direction.
-        let cross_track = -m2c.x * entry_heading.sin() + m2c.y * entry_heading.cos();
+        let cross_track = starboard_of(&m2c, entry_heading);
         // Depth of the axis line at the capture point's along-axis position.
         let line_z = mouth.z + axis.z * distance;
         Self {
@@ -535,9 +541,9 @@ impl DockingController {
         // With a measured cross current the crab feed-forward does the integral's work; the
         // integral then only winds up in the turn-in transient and overshoots (docking_coastal:
         // 28/40 → 36/40 on the world's goals without it), so it is off above `integral_max_current`.
-        let measured_cross = self.current.map_or(0.0, |c| {
-            (-c.x * g.entry_heading.sin() + c.y * g.entry_heading.cos()).abs()
-        });
+        let measured_cross = self
+            .current
+            .map_or(0.0, |c| starboard_of(&c, g.entry_heading).abs());
         let sigma = if self.params.max_crab_angle > 0.0
             && measured_cross > self.params.integral_max_current
         {
@@ -581,10 +587,7 @@ impl DockingController {
         let (centre, side, width, depth) = *self.sweep.get_or_insert_with(|| {
             // Upstream first: the current carries the vehicle past the station downstream.
             let side = match self.current {
-                Some(c) if c.xy().norm() > 0.02 => {
-                    let across = -c.x * yaw.sin() + c.y * yaw.cos();
-                    if across > 0.0 { -1.0 } else { 1.0 }
-                }
+                Some(c) if c.xy().norm() > 0.02 && starboard_of(&c, yaw) > 0.0 => -1.0,
                 _ => 1.0,
             };
             (yaw, side, p.search_sweep, nav.depth)
@@ -622,8 +625,9 @@ impl DockingController {
             return 0.0;
         };
         let u = nav.water_velocity_body.map_or(speed, |w| w.x).max(0.2);
-        let across = -c.x * course.sin() + c.y * course.cos();
-        (across / u).clamp(-lim.sin(), lim.sin()).asin()
+        (starboard_of(&c, course) / u)
+            .clamp(-lim.sin(), lim.sin())
+            .asin()
     }
 }
 

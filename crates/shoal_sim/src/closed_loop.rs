@@ -455,16 +455,13 @@ pub fn build_dynamics(world: &World) -> Result<Built, SimError> {
 /// (a vehicle cruising at the start, with no sideslip through the water in a cross current), so
 /// the current at the start position is added.
 fn over_ground_from_water(world: &World, v: &WorldVehicle) -> nalgebra::Vector6<f64> {
-    let r = v.world_from_body.rotation;
-    let current = world
-        .current
-        .velocity_at(v.world_from_body.translation.vector.z);
-    let mut nu = v.nu;
-    let c = r.inverse_transform_vector(&current);
-    for i in 0..3 {
-        nu[i] += c[i];
-    }
-    nu
+    let (nu_c, _) = world.current.body_velocity_and_rate(
+        v.world_from_body.translation.vector.z,
+        &v.world_from_body.rotation,
+        &Vector3::zeros(),
+        0.0,
+    );
+    v.nu + nu_c
 }
 
 /// Margin between the camera's half field of view and the docking controller's largest bearing
@@ -1231,8 +1228,6 @@ impl<'w> Sim<'w> {
                 UnitQuaternion::from_axis_angle(&Vector3::z_axis(), noise.heading_sigma_rad * n())
                     * attitude;
             vel += Vector3::new(n(), n(), n()) * noise.velocity_sigma_mps;
-        }
-        if let Some(b) = self.vehicles[k].brain.as_mut() {
             // The DVL's water track, as noisy as its bottom track, from its own stream: adding
             // this sensor left the other sensors' noise as it was.
             let mut n = || -> f64 { StandardNormal.sample(&mut b.water_track_rng) };

@@ -1,5 +1,5 @@
 //! `worlds/docking_coastal.toml` (c = 0.40 m⁻¹, 0.5 W station lights, 0.25 m/s cross-current):
-//! the first 6 s, where the station is 8–3 m away. The estimator finds the station on most
+//! the first 3 s, where the station is 8–5 m away. The estimator finds the station on most
 //! frames through the murkier water, and nothing strikes the rim. Then the nominal run to the
 //! capture: the vehicle crabs into the current on its own DVL's current estimate.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -8,15 +8,20 @@ use std::path::PathBuf;
 
 use shoal_sim::{NullRecorder, Sim};
 use shoal_world::SourceFile;
-use shoal_world::world::parse_world;
+use shoal_world::world::{World, parse_world};
 
-#[test]
-fn coastal_station_is_seen_through_turbid_water() {
+/// The shipped world, cut to `duration_s`.
+fn coastal_world(duration_s: f64) -> World {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds/docking_coastal.toml");
     let text = std::fs::read_to_string(&path)
         .unwrap()
-        .replace("duration_s = 90.0", "duration_s = 3.0");
-    let w = parse_world(&SourceFile::from_text(path, text)).unwrap();
+        .replace("duration_s = 90.0", &format!("duration_s = {duration_s:?}"));
+    parse_world(&SourceFile::from_text(path, text)).unwrap()
+}
+
+#[test]
+fn coastal_station_is_seen_through_turbid_water() {
+    let w = coastal_world(3.0);
     let mut sim = Sim::new(&w).unwrap();
     while !sim.finished() {
         sim.step(&mut NullRecorder).unwrap();
@@ -36,11 +41,7 @@ fn coastal_station_is_seen_through_turbid_water() {
 /// feed-forward the same run left the cone and aborted (session 2).
 #[test]
 fn coastal_docks_by_crabbing_into_the_current() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds/docking_coastal.toml");
-    let text = std::fs::read_to_string(&path)
-        .unwrap()
-        .replace("duration_s = 90.0", "duration_s = 14.0");
-    let w = parse_world(&SourceFile::from_text(path, text)).unwrap();
+    let w = coastal_world(14.0);
     let mut sim = Sim::new(&w).unwrap();
     let mut yaw_at_mouth = None;
     while !sim.finished() {
