@@ -60,7 +60,12 @@ pub struct TorpedoParams {
     pub max_fin: f64,
     /// Largest pitch the depth loop may ask for, rad. Default 20°.
     pub max_pitch: f64,
-    /// Speed loop: surge error → propeller-rate correction (rad/s per m/s).
+    /// Speed loop: surge error → propeller-rate correction (rad/s per m/s), added to the
+    /// feed-forward; the propeller's limits bound it too, with anti-windup against them.
+    /// Default PI 250 (rad/s)/(m/s), 50 (rad/s)/m, six times the former 40 / 8: with the soft
+    /// loop (and its integral winding up while the propeller sat at its limit) the second
+    /// follower of `formation_line3` amplified its predecessor's speed swings through turns
+    /// (range-error RMS p95 0.84 m over 20 seeds; 0.14 m over 10 seeds with these gains).
     pub speed: PidParams,
     /// Heading loop: heading error → rudder (rad per rad; kd in s on the yaw rate).
     pub heading: PidParams,
@@ -87,13 +92,14 @@ impl TorpedoParams {
     #[must_use]
     pub fn remus100() -> Self {
         let max_fin = 13.6_f64.to_radians();
+        let max_rate = 1700.0 * std::f64::consts::TAU / 60.0;
         Self {
             rate_per_speed: 1500.0 * std::f64::consts::TAU / 60.0 / 1.51,
-            min_propeller_rate: -1700.0 * std::f64::consts::TAU / 60.0,
-            max_propeller_rate: 1700.0 * std::f64::consts::TAU / 60.0,
+            min_propeller_rate: -max_rate,
+            max_propeller_rate: max_rate,
             max_fin,
             max_pitch: 20.0_f64.to_radians(),
-            speed: PidParams::new(40.0, 8.0, 0.0, 120.0),
+            speed: PidParams::new(250.0, 50.0, 0.0, 2.0 * max_rate),
             heading: PidParams::new(1.2, 0.02, 0.9, max_fin),
             yaw_rate: PidParams::new(1.5, 1.0, 0.0, max_fin),
             depth: PidParams::new(0.12, 0.005, 0.0, 20.0_f64.to_radians()),
@@ -220,9 +226,17 @@ impl TorpedoAutopilot {
         let p = self.params;
         let u = nav.surge();
         // Speed: feed-forward rate plus PI correction.
+        // The PI correction is limited to what the propeller has left around the feed-forward,
+        // so its integral does not wind up while the propeller sits at its limit.
         let ff = speed_d * p.rate_per_speed;
-        let rate = (self.speed.update(speed_d, u, 0.0, dt) + ff)
-            .clamp(p.min_propeller_rate, p.max_propeller_rate);
+        let correction = self.speed.update_within(
+            speed_d,
+            u,
+            p.min_propeller_rate - ff,
+            p.max_propeller_rate - ff,
+            dt,
+        );
+        let rate = (correction + ff).clamp(p.min_propeller_rate, p.max_propeller_rate);
         // Fins reverse their effect when the vehicle goes astern.
         let flow_sign = if u < -0.05 { -1.0 } else { 1.0 };
         let (_, pitch, yaw) = nav.euler();

@@ -115,6 +115,28 @@ impl Pid {
         self.update_with_rate(setpoint - measurement, rate, feedforward, dt)
     }
 
+    /// [`Pid::update`] with the output further limited to `[lo, hi]` for this step, e.g. the
+    /// actuator's range minus a feed-forward the caller adds outside. The anti-windup sees the
+    /// narrower limit, so the integral does not wind up while the actuator, not this output,
+    /// is saturated.
+    pub fn update_within(
+        &mut self,
+        setpoint: f64,
+        measurement: f64,
+        lo: f64,
+        hi: f64,
+        dt: f64,
+    ) -> f64 {
+        let saved = (self.params.output_min, self.params.output_max);
+        let lo_eff = lo.max(saved.0);
+        let hi_eff = hi.min(saved.1).max(lo_eff);
+        self.params.output_min = lo_eff;
+        self.params.output_max = hi_eff;
+        let out = self.update(setpoint, measurement, 0.0, dt);
+        (self.params.output_min, self.params.output_max) = saved;
+        out
+    }
+
     /// One step on an error the caller computed (e.g. a wrapped heading error) with the measured
     /// rate of the controlled variable (e.g. the gyro yaw rate): `u = kp e + ki ∫e − kd ẏ + ff`.
     pub fn update_with_rate(
@@ -200,6 +222,42 @@ mod tests {
             without > with + 0.1,
             "naive {without} vs anti-windup {with}"
         );
+    }
+
+    /// A feed-forward added outside the PID: when the actuator (not the PID's own output) is
+    /// at its limit, `update_within` stops the integral winding up, so the actuator leaves its
+    /// limit as soon as the set point comes back into reach. Plain `update` with the same
+    /// feed-forward outside keeps the actuator pinned for seconds after that.
+    #[test]
+    fn update_within_respects_an_outer_actuator_limit() {
+        fn seconds_pinned_after_release(within: bool) -> f64 {
+            // Correction ±1 around a feed-forward of 1; the actuator saturates at 1.2.
+            let mut pid = Pid::new(PidParams::new(2.0, 1.0, 0.0, 1.0));
+            let (ff, act_max, dt) = (1.0, 1.2, 0.01);
+            let (mut y, mut pinned) = (1.0, 0.0);
+            for k in 0..6000 {
+                // Unreachable set point for 30 s, then one the plant can hold.
+                let sp = if k < 3000 { 1.3 } else { 1.0 };
+                let c = if within {
+                    pid.update_within(sp, y, -10.0 - ff, act_max - ff, dt)
+                } else {
+                    pid.update(sp, y, 0.0, dt)
+                };
+                let u = (c + ff).min(act_max);
+                if k >= 3000 && u >= act_max - 1e-12 {
+                    pinned += dt;
+                }
+                y += dt * (-y + u);
+            }
+            pinned
+        }
+        let within = seconds_pinned_after_release(true);
+        let plain = seconds_pinned_after_release(false);
+        assert!(
+            within < 0.05,
+            "pinned {within} s after release with update_within"
+        );
+        assert!(plain > within + 0.3, "plain {plain} s vs within {within} s");
     }
 
     /// Derivative on measurement: a set-point step gives no derivative kick (only the kp step),
