@@ -16,7 +16,8 @@
 //!   → `Align` when `d ≤ align_distance`.
 //! - `Align`: LOS at `align_speed`; → `Homing` when `l ≤ homing_lateral` and the heading is within
 //!   `homing_heading` of the axis. Abort early (`d < early_abort_distance`) when far off the
-//!   axis on a course that misses the mouth, while a torpedo vehicle can still turn away; at
+//!   axis on a course that misses the mouth on the same side (a course converging past the
+//!   axis is not a miss), while a torpedo vehicle can still turn away; at
 //!   `d < min_align_distance` commit to homing if on or converging onto the axis, else abort.
 //! - `Homing`: LOS at `homing_speed` with the short `homing_lookahead`; abort when the approach
 //!   leaves the cone, `l > max(mouth_radius, d · tan(cone_half_angle))`, unless the course over
@@ -32,9 +33,11 @@
 //!   from 2.5 m out it still ran into the rim, and a cross current carried it off while it
 //!   crawled astern), so it loops: it turns away from the mouth to the side it was on and
 //!   flies forward on its own navigation to the standoff point displaced `loop_offset` across
-//!   the axis. A fully actuated one flies to the standoff point `m + standoff_distance · a`
-//!   facing the station. `Reorient`: turn to face
-//!   the station until it is tracked with a heading error under `reorient_heading`, then
+//!   the axis. After an abort off the mouth (heading for the rim) it brakes to `brake_speed`
+//!   while its course still passes close to the mouth, so a rim contact it cannot turn clear
+//!   of is slow; wedged (not moving although asked to go ahead, `stall_time_s`), it goes
+//!   astern for `astern_time_s`. A fully actuated one flies to the standoff point
+//!   `m + standoff_distance · a` facing the station. `Reorient`: turn to face the station until it is tracked with a heading error under `reorient_heading`, then
 //!   `Approach` with one more retry used (a re-orientation longer than `reacquire_timeout_s`
 //!   also uses a retry and backs off again); after `max_retries` retries, `Failed` (stop, hold
 //!   depth).
@@ -174,6 +177,25 @@ pub struct DockingParams {
     /// vehicle); a torpedo vehicle also loops back at this speed.
     pub backoff_speed: f64,
     pub reorient_speed: f64,
+    /// A torpedo vehicle on its retry loop (turning away and flying to the standoff point) after
+    /// an abort off the mouth (lateral offset beyond `mouth_radius`: heading for the rim, not
+    /// the funnel) brakes to `brake_speed` (m/s, default 0.3) while its course over ground
+    /// passes within `brake_clearance` (m, default 1.5) of the mouth, measured from its capture
+    /// point, within `brake_horizon_s` (s, default 6). The propeller reverses to get there.
+    /// An abort close to the station cannot always turn clear (turning radius about 7 m); if
+    /// the vehicle then touches the rim, it does so slowly instead of at loop speed.
+    pub brake_speed: f64,
+    pub brake_clearance: f64,
+    pub brake_horizon_s: f64,
+    /// Stall recovery of a torpedo vehicle in `BackOff` and `Reorient`: when it has moved
+    /// slower than `stall_speed` over ground (m/s, default 0.05) for `stall_time_s` (s, default
+    /// 3) although asked to go ahead, its nose is wedged against something (the funnel, after
+    /// an abort it could not turn clear of); it goes astern at `astern_speed` (m/s, default 0.5)
+    /// for `astern_time_s` (s, default 8) on its heading, then resumes.
+    pub stall_speed: f64,
+    pub stall_time_s: f64,
+    pub astern_speed: f64,
+    pub astern_time_s: f64,
     /// Largest angle between the heading demand and the bearing to the mouth in approach and
     /// align, rad (default 20°: keeps the station inside the camera's view while converging on
     /// the axis from a large lateral offset).
@@ -225,6 +247,13 @@ impl DockingParams {
             standoff_radius: 3.0,
             backoff_speed: 0.5,
             reorient_speed: 1.0,
+            brake_speed: 0.3,
+            brake_clearance: 1.5,
+            brake_horizon_s: 6.0,
+            stall_speed: 0.05,
+            stall_time_s: 3.0,
+            astern_speed: 0.5,
+            astern_time_s: 8.0,
             max_bearing_to_station: 20f64.to_radians(),
             reorient_heading: 15f64.to_radians(),
             max_retries: 3,
@@ -300,6 +329,13 @@ impl DockingParams {
         check_range("docking.integral_gain", self.integral_gain, 0.0, 100.0)?;
         check_range("docking.max_crab_angle", self.max_crab_angle, 0.0, 1.2)?;
         check_range("docking.reorient_speed", self.reorient_speed, 0.0, 10.0)?;
+        check_range("docking.brake_speed", self.brake_speed, 0.0, 10.0)?;
+        check_range("docking.brake_clearance", self.brake_clearance, 0.0, 1e3)?;
+        check_range("docking.brake_horizon_s", self.brake_horizon_s, 0.0, 1e3)?;
+        check_range("docking.stall_speed", self.stall_speed, 0.0, 10.0)?;
+        check_range("docking.stall_time_s", self.stall_time_s, 0.0, 1e3)?;
+        check_range("docking.astern_speed", self.astern_speed, 0.0, 10.0)?;
+        check_range("docking.astern_time_s", self.astern_time_s, 0.0, 1e3)?;
         check_range("docking.loop_offset", self.loop_offset, 0.0, 1e3)?;
         check_range(
             "docking.early_abort_distance",
@@ -429,6 +465,12 @@ pub struct DockingController {
     swerve_side: f64,
     /// Has the station ever been seen (a tentative track or better)?
     seen: bool,
+    /// The last abort came off the mouth: brake on the loop while closing on it.
+    brake_on_loop: bool,
+    /// Since when a torpedo vehicle asked to go ahead has not moved (stall recovery), s.
+    stalled_since: Option<f64>,
+    /// Going astern out of a stall until this time, s, on this heading, rad.
+    astern: Option<(f64, f64)>,
 }
 
 impl DockingController {
@@ -452,6 +494,9 @@ impl DockingController {
             sweep: None,
             swerve_side: 1.0,
             seen: false,
+            brake_on_loop: false,
+            stalled_since: None,
+            astern: None,
         })
     }
 
@@ -495,6 +540,7 @@ impl DockingController {
         notes: &mut Vec<String>,
         why: &str,
     ) {
+        self.brake_on_loop = geo.is_some_and(|g| g.lateral > self.params.mouth_radius);
         if let Some(g) = geo {
             self.swerve_side = if g.cross_track < 0.0 { -1.0 } else { 1.0 };
             // Starboard of the entry direction, horizontal.
@@ -617,6 +663,80 @@ impl DockingController {
         });
     }
 
+    /// Stall recovery of a torpedo vehicle in `BackOff` and `Reorient` (see
+    /// [`DockingParams::stall_speed`]): replaces an ahead `demand` by going astern while wedged.
+    fn unstall(
+        &mut self,
+        t: f64,
+        nav: &Navigation,
+        demand: Demand,
+        notes: &mut Vec<String>,
+    ) -> Demand {
+        let p = &self.params;
+        let retreating = matches!(self.phase, DockingPhase::BackOff | DockingPhase::Reorient);
+        if self.autopilot.is_holonomic() || !retreating {
+            self.stalled_since = None;
+            self.astern = None;
+            return demand;
+        }
+        if let Some((until, heading)) = self.astern {
+            if t < until {
+                return Demand::Course {
+                    speed: -p.astern_speed,
+                    heading,
+                    depth: self.backoff_depth,
+                };
+            }
+            self.astern = None;
+            self.stalled_since = None;
+        }
+        let ahead = matches!(demand, Demand::Course { speed, .. } if speed > 2.0 * p.stall_speed);
+        if !ahead || nav.velocity_nav().xy().norm() >= p.stall_speed {
+            self.stalled_since = None;
+            return demand;
+        }
+        let since = *self.stalled_since.get_or_insert(t);
+        if t - since < p.stall_time_s {
+            return demand;
+        }
+        notes.push(format!(
+            "stalled for {:.1} s: astern for {:.1} s",
+            t - since,
+            p.astern_time_s
+        ));
+        self.astern = Some((t + p.astern_time_s, nav.yaw()));
+        self.stalled_since = None;
+        Demand::Course {
+            speed: -p.astern_speed,
+            heading: nav.yaw(),
+            depth: self.backoff_depth,
+        }
+    }
+
+    /// Does the capture point's course over ground pass within `brake_clearance` of the mouth
+    /// (as frozen at the abort) within `brake_horizon_s`? Only while moving towards it, and
+    /// only after an abort off the mouth.
+    fn closing_on_mouth(&self, nav: &Navigation) -> bool {
+        let p = &self.params;
+        let Some(mouth) = self.mouth_nav.filter(|_| self.brake_on_loop) else {
+            return false;
+        };
+        let nose = nav.position + nav.attitude * p.capture_point_in_body;
+        let d = (mouth - nose).xy();
+        let v = nav.velocity_nav().xy();
+        let v2 = v.norm_squared();
+        if d.norm() <= p.brake_clearance {
+            return d.dot(&v) > 0.0;
+        }
+        if v2 < 1e-6 {
+            return false;
+        }
+        let t_closest = d.dot(&v) / v2;
+        t_closest > 0.0
+            && t_closest <= p.brake_horizon_s
+            && (d - v * t_closest).norm() <= p.brake_clearance
+    }
+
     /// The crab angle that holds `course` over ground in the estimated current at `speed`
     /// through the water, rad (heading = course − crab).
     fn crab(&self, course: f64, nav: &Navigation, speed: f64) -> f64 {
@@ -701,6 +821,7 @@ impl Controller for DockingController {
                             } else if !self.autopilot.is_holonomic()
                                 && g.distance < p.early_abort_distance
                                 && g.lateral > p.early_abort_lateral
+                                && predicted_miss * g.cross_track > 0.0
                                 && predicted_miss.abs() > p.mouth_radius
                             {
                                 self.abort(geo.as_ref(), nav, &mut notes, "will miss the mouth");
@@ -824,8 +945,13 @@ impl Controller for DockingController {
                 } else {
                     wrap_angle(course - self.crab(course, nav, p.reorient_speed))
                 };
+                let speed = if self.closing_on_mouth(nav) {
+                    p.brake_speed
+                } else {
+                    p.reorient_speed.max(p.lost.min_speed)
+                };
                 Demand::Course {
-                    speed: p.reorient_speed.max(p.lost.min_speed),
+                    speed,
                     heading,
                     depth: self.backoff_depth,
                 }
@@ -865,6 +991,7 @@ impl Controller for DockingController {
             }
             DockingPhase::Captured | DockingPhase::Failed => hold,
         };
+        let demand = self.unstall(input.t, nav, demand, &mut notes);
         let mut command = self.autopilot.command(&demand, nav, input.dt);
         if matches!(self.phase, DockingPhase::Captured | DockingPhase::Failed)
             && let ActuatorCommand::Torpedo { .. } = command
@@ -1304,5 +1431,80 @@ mod tests {
             .to_string()
             .contains("cone_half_angle")
         );
+    }
+
+    /// A torpedo vehicle wedged after an abort (it does not move over ground although asked to
+    /// go ahead) goes astern after `stall_time_s`, for `astern_time_s`, then goes ahead again;
+    /// and it brakes on the loop only after an abort off the mouth.
+    #[test]
+    fn wedged_torpedo_goes_astern_then_resumes() {
+        use DockingPhase::*;
+        let p = DockingParams::remus100(0);
+        let mut c = DockingController::new(p, Autopilot::remus100().unwrap()).unwrap();
+        let nav = crate::Navigation::default();
+        // Tracked 3 m ahead, 1 m off the axis (off the mouth), then a contact: abort.
+        step(
+            &mut c,
+            0.0,
+            Some(station_track(3.0, 1.0, 0.0, TrackState::Tracking)),
+        );
+        c.step(&ControlInput {
+            t: 0.05,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &[station_track(3.0, 1.0, 0.0, TrackState::Tracking)],
+            events: ControlEvents {
+                contact: true,
+                captured: false,
+            },
+        });
+        assert_eq!(c.phase(), BackOff);
+        assert!(
+            c.brake_on_loop,
+            "aborted 1 m off the axis, beyond the mouth radius"
+        );
+        let rate = |out: &ControlOutput| match out.command {
+            ActuatorCommand::Torpedo { propeller_rate, .. } => propeller_rate,
+            ActuatorCommand::Thrusters { .. } => f64::NAN,
+        };
+        let mut first_astern = None;
+        let mut ahead_again = None;
+        let mut t = 0.1;
+        while t < 20.0 {
+            let out = step(&mut c, t, None);
+            let r = rate(&out);
+            if r < 0.0 && first_astern.is_none() {
+                first_astern = Some(t);
+                assert!(out.status.notes.iter().any(|n| n.contains("stalled")));
+            }
+            if r > 0.0 && first_astern.is_some() && ahead_again.is_none() {
+                ahead_again = Some(t);
+            }
+            t += 0.05;
+        }
+        let t_astern = first_astern.expect("never went astern");
+        assert!(
+            (t_astern - (0.1 + p.stall_time_s)).abs() < 0.1,
+            "astern at {t_astern} s"
+        );
+        let resumed = ahead_again.expect("never went ahead again");
+        assert!(
+            resumed >= t_astern + p.astern_time_s - 0.1,
+            "ahead at {resumed} s"
+        );
+        // An abort on the axis (lost estimate, inside the mouth radius) does not brake.
+        let mut c = DockingController::new(p, Autopilot::remus100().unwrap()).unwrap();
+        step(
+            &mut c,
+            0.0,
+            Some(station_track(3.0, 0.1, 0.0, TrackState::Tracking)),
+        );
+        step(
+            &mut c,
+            0.05,
+            Some(station_track(3.0, 0.1, 5.0, TrackState::Lost)),
+        );
+        assert_eq!(c.phase(), BackOff);
+        assert!(!c.brake_on_loop);
     }
 }
