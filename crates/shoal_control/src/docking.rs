@@ -37,8 +37,9 @@
 //!   while its course still passes close to the mouth, so a rim contact it cannot turn clear
 //!   of is slow; wedged (not moving although asked to go ahead, `stall_time_s`), it goes
 //!   astern for `astern_time_s`. A fully actuated one flies to the standoff point
-//!   `m + standoff_distance · a` facing the station. `Reorient`: turn to face the station until it is tracked with a heading error under `reorient_heading`, then
-//!   `Approach` with one more retry used (a re-orientation longer than `reacquire_timeout_s`
+//!   `m + standoff_distance · a` facing the station. `Reorient`: turn to face the station
+//!   until it is tracked with a heading error under `reorient_heading`, then `Approach` with
+//!   one more retry used (a re-orientation longer than `reacquire_timeout_s`
 //!   also uses a retry and backs off again); after `max_retries` retries, `Failed` (stop, hold
 //!   depth).
 
