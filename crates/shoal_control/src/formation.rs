@@ -117,6 +117,12 @@ pub struct FormationParams {
     pub along_gain: f64,
     /// Lookahead of the cross-track correction, m (default 5).
     pub lookahead: f64,
+    /// Share of the slot's velocity across the reference direction that a torpedo follower
+    /// steers along (0 … 1, default 1; not used with [`HeadingReference::LineOfSight`]). The
+    /// slot's velocity comes from the filtered track and lags its manoeuvres; a follower that
+    /// watches other followers turns on that lagged feed-forward and overshoots them, where
+    /// with less of it the cross-track correction (over `lookahead`) does the following.
+    pub velocity_feedforward: f64,
     /// Speed limits, m/s (REMUS defaults 0.3 … 2.2).
     pub min_speed: f64,
     pub max_speed: f64,
@@ -146,6 +152,7 @@ impl FormationParams {
             reference: HeadingReference::LineOfSight,
             along_gain: 0.3,
             lookahead: 5.0,
+            velocity_feedforward: 1.0,
             min_speed: 0.3,
             max_speed: 2.2,
             nominal_speed: 1.5,
@@ -215,6 +222,12 @@ impl FormationParams {
         }
         check_positive("formation.along_gain", self.along_gain)?;
         check_positive("formation.lookahead", self.lookahead)?;
+        check_range(
+            "formation.velocity_feedforward",
+            self.velocity_feedforward,
+            0.0,
+            1.0,
+        )?;
         check_range("formation.min_speed", self.min_speed, 0.0, 10.0)?;
         check_range("formation.max_speed", self.max_speed, self.min_speed, 10.0)?;
         check_range("formation.nominal_speed", self.nominal_speed, 0.0, 10.0)?;
@@ -400,7 +413,10 @@ impl FormationFollower {
             let los = Vector2::new(psi_ref.cos(), psi_ref.sin());
             (psi_ref, vh.dot(&los).max(0.0))
         } else if vh.norm() > 0.2 {
-            (vh.y.atan2(vh.x), vh.norm())
+            let r = Vector2::new(psi_ref.cos(), psi_ref.sin());
+            let along = r * vh.dot(&r);
+            let v_ff = along + (vh - along) * p.velocity_feedforward;
+            (v_ff.y.atan2(v_ff.x), vh.norm())
         } else {
             (psi_ref, vh.norm())
         };
@@ -968,6 +984,45 @@ mod tests {
             bearing: 2.0,
             depth_offset: 0.0,
         };
+        assert!(FormationFollower::new(p, Autopilot::remus100().unwrap()).is_err());
+    }
+
+    /// The share of the slot's sideways velocity a torpedo follower steers along: a slot 5 m
+    /// ahead on the reference (north) that moves north at 1.5 m/s and east at 0.5 m/s gives
+    /// the heading of that velocity with all of it, north with none of it, and in between with
+    /// half; a share outside 0 … 1 is refused.
+    #[test]
+    fn sideways_velocity_feedforward_share() {
+        let nav = crate::Navigation::default();
+        let heading_with = |share: f64| {
+            let mut p = FormationParams::remus_behind(1, 5.0);
+            p.reference = HeadingReference::Fixed(0.0);
+            p.links[0].offset = FormationOffset::Level {
+                along: -5.0,
+                across: 0.0,
+                down: 0.0,
+            };
+            p.velocity_feedforward = share;
+            let mut f = FormationFollower::new(p, Autopilot::remus100().unwrap()).unwrap();
+            let mut tr = synthetic(1, Vector3::new(5.0, 0.0, 0.0), 0.1, TrackState::Tracking);
+            tr.velocity = Vector3::new(1.5, 0.5, 0.0);
+            let out = f.step(&ControlInput {
+                t: 0.0,
+                dt: 0.05,
+                nav: &nav,
+                tracks: std::slice::from_ref(&tr),
+                events: ControlEvents::default(),
+            });
+            match out.status.demand {
+                Demand::Course { heading, .. } => heading,
+                d => panic!("{d:?}"),
+            }
+        };
+        approx::assert_relative_eq!(heading_with(1.0), (0.5f64 / 1.5).atan(), epsilon = 1e-9);
+        approx::assert_relative_eq!(heading_with(0.0), 0.0, epsilon = 1e-9);
+        approx::assert_relative_eq!(heading_with(0.5), (0.25f64 / 1.5).atan(), epsilon = 1e-9);
+        let mut p = FormationParams::remus_behind(1, 5.0);
+        p.velocity_feedforward = 1.5;
         assert!(FormationFollower::new(p, Autopilot::remus100().unwrap()).is_err());
     }
 }

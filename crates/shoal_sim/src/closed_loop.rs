@@ -724,6 +724,9 @@ impl<'w> Sim<'w> {
                     if let Some(l) = formation.lookahead_m {
                         params.lookahead = l;
                     }
+                    if let Some(k) = formation.velocity_feedforward {
+                        params.velocity_feedforward = k;
+                    }
                     let safe_after_s = params.lost.search_after_s;
                     let controller = FormationFollower::new(params, autopilot)
                         .map_err(|e| ctl(e.to_string()))?;

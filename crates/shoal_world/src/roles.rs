@@ -20,6 +20,8 @@
 //! name = "f1"
 //! role = "follower"
 //! follow_lookahead_m = 5.0        # optional: cross-track lookahead (default 5 m)
+//! follow_velocity_feedforward = 1.0  # optional: share of the slot's sideways velocity steered
+//!                                 # along (0 … 1, default 1; not with line_of_sight)
 //! reference = "line_of_sight"     # line_of_sight (slots directly behind) | course | heading
 //!                                 # | fixed (with reference_heading_deg, NED)
 //! [[vehicles.follow]]             # one per watched vehicle (a tail follower may watch two)
@@ -230,6 +232,8 @@ pub struct Formation {
     pub reference: FollowReference,
     /// Lookahead of the cross-track correction, m (`None`: the controller's default, 5 m).
     pub lookahead_m: Option<f64>,
+    /// Share of the slot's sideways velocity steered along (`None`: the default, 1).
+    pub velocity_feedforward: Option<f64>,
 }
 
 /// A window in which the lights watched by some cameras are hidden.
@@ -386,6 +390,7 @@ pub(crate) struct FollowerKeys<'a> {
     pub(crate) reference: Option<&'a str>,
     pub(crate) reference_heading_deg: Option<f64>,
     pub(crate) lookahead_m: Option<f64>,
+    pub(crate) velocity_feedforward: Option<f64>,
 }
 
 /// Parse a follower's links; `names` are the vehicles' names in world order, `me` its index.
@@ -401,7 +406,17 @@ pub(crate) fn parse_formation(
         reference,
         reference_heading_deg,
         lookahead_m,
+        velocity_feedforward,
     } = *keys;
+    if let Some(k) = velocity_feedforward {
+        finite(src, &["vehicles", idx, "follow_velocity_feedforward"], k)?;
+        if !(0.0..=1.0).contains(&k) {
+            return Err(src.error_at(
+                &["vehicles", idx, "follow_velocity_feedforward"],
+                "must lie in 0 … 1 (a share of the slot's sideways velocity)",
+            ));
+        }
+    }
     if let Some(l) = lookahead_m {
         finite(src, &["vehicles", idx, "follow_lookahead_m"], l)?;
         if l <= 0.0 {
@@ -525,6 +540,7 @@ pub(crate) fn parse_formation(
         links,
         reference,
         lookahead_m,
+        velocity_feedforward,
     })
 }
 

@@ -201,6 +201,7 @@ struct RawVehicleEntry {
     reference: Option<String>,
     reference_heading_deg: Option<f64>,
     follow_lookahead_m: Option<f64>,
+    follow_velocity_feedforward: Option<f64>,
     camera: Option<RawVehicleCamera>,
     lights: Option<RawLights>,
     #[serde(default)]
@@ -1142,6 +1143,7 @@ fn resolve_roles(
                         reference: rv.reference.as_deref(),
                         reference_heading_deg: rv.reference_heading_deg,
                         lookahead_m: rv.follow_lookahead_m,
+                        velocity_feedforward: rv.follow_velocity_feedforward,
                     },
                 )?;
                 let camera = needs_camera("follower")?;

@@ -33,6 +33,8 @@ fn shipped_worlds_load_with_their_roles() {
     };
     assert_eq!(tail.links.len(), 2);
     assert!(matches!(tail.reference, FollowReference::Fixed(a) if a == 0.0));
+    assert_eq!(tail.velocity_feedforward, Some(0.5));
+    assert_eq!(tail.lookahead_m, Some(15.0));
     let g = load("degraded.toml", |t| t).unwrap();
     assert!((g.disturbances.frame_drop_probability - 0.2).abs() < 1e-12);
     assert_eq!(g.disturbances.occlusions.len(), 2);
@@ -118,6 +120,20 @@ fn impossible_formations_are_refused_with_their_place() {
     })
     .unwrap_err();
     assert!(e.contains("`vehicles[1].reference`"), "{e}");
+    // A feed-forward share outside 0 … 1.
+    let e = load("formation_diamond4.toml", |t| {
+        t.replace(
+            "follow_velocity_feedforward = 0.5",
+            "follow_velocity_feedforward = 1.5",
+        )
+    })
+    .unwrap_err();
+    assert!(
+        e.contains("formation_diamond4.toml:")
+            && e.contains("`vehicles[3].follow_velocity_feedforward`")
+            && e.contains("0 … 1"),
+        "{e}"
+    );
     // Disturbances: an impossible drop probability and an unknown occluded vehicle.
     let e = load("degraded.toml", |t| {
         t.replace(
