@@ -680,38 +680,33 @@ impl DockingController {
             self.astern = None;
             return demand;
         }
-        if let Some((until, heading)) = self.astern {
-            if t < until {
-                return Demand::Course {
-                    speed: -p.astern_speed,
-                    heading,
-                    depth: self.backoff_depth,
-                };
-            }
+        if self.astern.is_some_and(|(until, _)| t >= until) {
             self.astern = None;
+        }
+        if self.astern.is_none() {
+            let ahead =
+                matches!(demand, Demand::Course { speed, .. } if speed > 2.0 * p.stall_speed);
+            if !ahead || nav.velocity_nav().xy().norm() >= p.stall_speed {
+                self.stalled_since = None;
+                return demand;
+            }
+            let since = *self.stalled_since.get_or_insert(t);
+            if t - since < p.stall_time_s {
+                return demand;
+            }
+            notes.push(format!(
+                "stalled for {:.1} s: astern for {:.1} s",
+                t - since,
+                p.astern_time_s
+            ));
+            self.astern = Some((t + p.astern_time_s, nav.yaw()));
             self.stalled_since = None;
         }
-        let ahead = matches!(demand, Demand::Course { speed, .. } if speed > 2.0 * p.stall_speed);
-        if !ahead || nav.velocity_nav().xy().norm() >= p.stall_speed {
-            self.stalled_since = None;
-            return demand;
-        }
-        let since = *self.stalled_since.get_or_insert(t);
-        if t - since < p.stall_time_s {
-            return demand;
-        }
-        notes.push(format!(
-            "stalled for {:.1} s: astern for {:.1} s",
-            t - since,
-            p.astern_time_s
-        ));
-        self.astern = Some((t + p.astern_time_s, nav.yaw()));
-        self.stalled_since = None;
-        Demand::Course {
+        self.astern.map_or(demand, |(_, heading)| Demand::Course {
             speed: -p.astern_speed,
-            heading: nav.yaw(),
+            heading,
             depth: self.backoff_depth,
-        }
+        })
     }
 
     /// Does the capture point's course over ground pass within `brake_clearance` of the mouth

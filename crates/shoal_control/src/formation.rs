@@ -408,12 +408,11 @@ impl FormationFollower {
             };
         }
         let vh = Vector2::new(v.x, v.y);
+        let r = Vector2::new(psi_ref.cos(), psi_ref.sin());
         let (chi, slot_speed) = if p.reference == HeadingReference::LineOfSight {
             // Pursuit: steer along the line of sight, at the leader's speed along it.
-            let los = Vector2::new(psi_ref.cos(), psi_ref.sin());
-            (psi_ref, vh.dot(&los).max(0.0))
+            (psi_ref, vh.dot(&r).max(0.0))
         } else if vh.norm() > 0.2 {
-            let r = Vector2::new(psi_ref.cos(), psi_ref.sin());
             let along = r * vh.dot(&r);
             let v_ff = along + (vh - along) * p.velocity_feedforward;
             (v_ff.y.atan2(v_ff.x), vh.norm())

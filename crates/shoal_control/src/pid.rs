@@ -99,6 +99,13 @@ impl Pid {
     /// differences of `measurement` (filtered by `derivative_filter_s`). `feedforward` is added
     /// before saturation. `dt ≤ 0` gives the output without advancing the state.
     pub fn update(&mut self, setpoint: f64, measurement: f64, feedforward: f64, dt: f64) -> f64 {
+        let rate = self.measured_rate(measurement, dt);
+        self.update_with_rate(setpoint - measurement, rate, feedforward, dt)
+    }
+
+    /// The filtered finite-difference rate of `measurement`; advances the derivative memory
+    /// when `dt > 0`.
+    fn measured_rate(&mut self, measurement: f64, dt: f64) -> f64 {
         let rate = match self.last_measurement {
             Some(prev) if dt > 0.0 => {
                 let raw = (measurement - prev) / dt;
@@ -112,7 +119,7 @@ impl Pid {
         if dt > 0.0 {
             self.last_measurement = Some(measurement);
         }
-        self.update_with_rate(setpoint - measurement, rate, feedforward, dt)
+        rate
     }
 
     /// [`Pid::update`] with the output further limited to `[lo, hi]` for this step, e.g. the
@@ -127,14 +134,10 @@ impl Pid {
         hi: f64,
         dt: f64,
     ) -> f64 {
-        let saved = (self.params.output_min, self.params.output_max);
-        let lo_eff = lo.max(saved.0);
-        let hi_eff = hi.min(saved.1).max(lo_eff);
-        self.params.output_min = lo_eff;
-        self.params.output_max = hi_eff;
-        let out = self.update(setpoint, measurement, 0.0, dt);
-        (self.params.output_min, self.params.output_max) = saved;
-        out
+        let lo = lo.max(self.params.output_min);
+        let hi = hi.min(self.params.output_max).max(lo);
+        let rate = self.measured_rate(measurement, dt);
+        self.step(setpoint - measurement, rate, 0.0, dt, lo, hi)
     }
 
     /// One step on an error the caller computed (e.g. a wrapped heading error) with the measured
@@ -146,25 +149,40 @@ impl Pid {
         feedforward: f64,
         dt: f64,
     ) -> f64 {
+        let (lo, hi) = (self.params.output_min, self.params.output_max);
+        self.step(error, measurement_rate, feedforward, dt, lo, hi)
+    }
+
+    /// The PID step with output limits `[lo, hi]`, which the anti-windup and the integral's
+    /// clamp use too.
+    fn step(
+        &mut self,
+        error: f64,
+        measurement_rate: f64,
+        feedforward: f64,
+        dt: f64,
+        lo: f64,
+        hi: f64,
+    ) -> f64 {
         let p = &self.params;
         if !error.is_finite() || !measurement_rate.is_finite() || !feedforward.is_finite() {
             // Never propagate NaN into the actuators: hold the integral, command the safe mid.
-            return (0.0_f64).clamp(p.output_min, p.output_max);
+            return (0.0_f64).clamp(lo, hi);
         }
         let unsat_without_i = p.kp * error - p.kd * measurement_rate + feedforward;
         let unsat = unsat_without_i + p.ki * self.integral;
-        let saturated_high = unsat > p.output_max;
-        let saturated_low = unsat < p.output_min;
+        let saturated_high = unsat > hi;
+        let saturated_low = unsat < lo;
         // Conditional integration: freeze while saturated in the direction the error pushes.
         let winding = (saturated_high && error > 0.0) || (saturated_low && error < 0.0);
         if dt > 0.0 && p.ki > 0.0 && !winding {
             self.integral += error * dt;
             // Clamp: the integral term alone never exceeds the output range.
-            let i_max = p.output_max.max(0.0) / p.ki;
-            let i_min = p.output_min.min(0.0) / p.ki;
+            let i_max = hi.max(0.0) / p.ki;
+            let i_min = lo.min(0.0) / p.ki;
             self.integral = self.integral.clamp(i_min, i_max);
         }
-        (unsat_without_i + p.ki * self.integral).clamp(p.output_min, p.output_max)
+        (unsat_without_i + p.ki * self.integral).clamp(lo, hi)
     }
 }
 
