@@ -40,8 +40,10 @@
 //!
 //! **Track state**: `Tentative` from initialisation until `confirm_count` consecutive accepted
 //! measurements, then `Tracking`; `Lost` when no measurement was accepted for `lost_after_s` or the
-//! position uncertainty exceeds `max_position_sigma`. A measurement on a lost track re-initialises
-//! it (tentative again); reaching `Tracking` after a loss is a re-acquisition.
+//! position uncertainty exceeds `max_position_sigma`. A measurement on a track lost by staleness
+//! whose prediction still explains it (it passes the gate, the position σ is within
+//! `max_position_sigma`) resumes the track at once; any other measurement on a lost track
+//! re-initialises it (tentative again). Reaching `Tracking` after a loss is a re-acquisition.
 
 use std::collections::VecDeque;
 
@@ -138,6 +140,13 @@ pub struct FilterParams {
     pub accel_psd: f64,
     /// PSD of the target's angular acceleration, rad²/s³ (default 0.005).
     pub angular_accel_psd: f64,
+    /// Extra PSD of the angular acceleration about the target's own roll (x) axis, rad²/s³
+    /// (default 1.0 for a vehicle, 0 for a station). A torpedo AUV has little roll damping and
+    /// a small metacentric height: throttle changes set it rolling ±10° with a period of about
+    /// 1.5 s (angular accelerations of several rad/s²), while its yaw and pitch change slowly.
+    /// Without this term such a roll fails the gate and the track is re-initialised again and
+    /// again.
+    pub roll_accel_psd: f64,
     /// σ of the watcher's own velocity (DVL), m/s (default 0.02).
     pub own_velocity_sigma: f64,
     /// Chi-square gate on the 6-DoF NIS (default 22.46, 99.9 % of χ²₆).
@@ -149,7 +158,7 @@ pub struct FilterParams {
     pub initial_angular_rate_sigma: f64,
     /// Consecutive accepted measurements to confirm a track (default 3).
     pub confirm_count: u32,
-    /// Time without an accepted measurement after which the track is lost, s (default 2.0).
+    /// Time without an accepted measurement after which the track is lost, s (default 3.0: longer than the supervisor's `coast_s`, so a brief occlusion is coasted).
     pub lost_after_s: f64,
     /// Position σ (√trace of its covariance) beyond which the track is lost, m (default 3.0).
     pub max_position_sigma: f64,
@@ -168,13 +177,14 @@ impl FilterParams {
         Self {
             accel_psd: 0.02,
             angular_accel_psd: 0.005,
+            roll_accel_psd: 1.0,
             own_velocity_sigma: 0.02,
             gate_chi2: CHI2_6DOF_999,
             initial_velocity: InitialVelocity::OwnVelocity,
             initial_velocity_sigma: 0.5,
             initial_angular_rate_sigma: 0.1,
             confirm_count: 3,
-            lost_after_s: 2.0,
+            lost_after_s: 3.0,
             max_position_sigma: 3.0,
             reinit_after_rejections: 5,
             history_s: 1.0,
@@ -188,6 +198,7 @@ impl FilterParams {
         Self {
             accel_psd: 1e-6,
             angular_accel_psd: 1e-7,
+            roll_accel_psd: 0.0,
             initial_velocity: InitialVelocity::Zero,
             initial_velocity_sigma: 0.02,
             initial_angular_rate_sigma: 0.005,
@@ -199,6 +210,7 @@ impl FilterParams {
     pub fn validate(&self) -> Result<(), ControlError> {
         check_positive("filter.accel_psd", self.accel_psd)?;
         check_positive("filter.angular_accel_psd", self.angular_accel_psd)?;
+        check_range("filter.roll_accel_psd", self.roll_accel_psd, 0.0, 1e3)?;
         check_range(
             "filter.own_velocity_sigma",
             self.own_velocity_sigma,
@@ -725,6 +737,27 @@ fn apply(
                         }
                     }
                 }
+                // A track lost by staleness alone is resumed by a measurement its prediction
+                // still explains (the target was hidden and carried on as predicted).
+                Some(est) if resumable(params, est) => {
+                    let mut resumed = est.clone();
+                    predict(params, &mut resumed, &own, m.stamp);
+                    let (nis, k, y, ok) = innovation(&resumed, &z_p, &z_q, &r);
+                    if ok && nis <= params.gate_chi2 {
+                        correct(&mut resumed, &k, &y, &r);
+                        *est = resumed;
+                        let b = &mut snap.book;
+                        b.consecutive_accepted = params.confirm_count.max(1) - 1;
+                        accept(params, b, m.stamp);
+                        confirm(b);
+                        MeasurementOutcome::Accepted { nis }
+                    } else {
+                        *est = initial_estimate(params, &own, m.stamp, &z_p, &z_q, &r);
+                        snap.book.n_initialized += 1;
+                        start_track(&mut snap.book, m.stamp);
+                        MeasurementOutcome::Initialized
+                    }
+                }
                 _ => {
                     snap.est = Some(initial_estimate(params, &own, m.stamp, &z_p, &z_q, &r));
                     snap.book.n_initialized += 1;
@@ -741,6 +774,11 @@ fn apply(
             Some(outcome)
         }
     }
+}
+
+/// Is a lost estimate still good enough to be resumed by a gated measurement?
+fn resumable(params: &FilterParams, est: &Estimate) -> bool {
+    est.cov.fixed_view::<3, 3>(0, 0).trace().max(0.0).sqrt() <= params.max_position_sigma
 }
 
 fn start_track(b: &mut Book, stamp: f64) {
@@ -801,19 +839,27 @@ fn predict(params: &FilterParams, est: &mut Estimate, own: &OwnSample, t: f64) {
     f.fixed_view_mut::<3, 3>(6, 6)
         .copy_from(dq.to_rotation_matrix().matrix());
     f.fixed_view_mut::<3, 3>(6, 9).copy_from(&(i3 * dt));
-    let mut q = Covariance12::zeros();
-    let (qa, qw) = (params.accel_psd, params.angular_accel_psd);
+    // Process noise: isotropic white acceleration, plus the roll-axis term along the target's
+    // own x axis in the navigation frame (`x xᵀ`).
+    let roll_axis = est.q * Vector3::x();
+    let q_pos = i3 * params.accel_psd;
+    let q_ang =
+        i3 * params.angular_accel_psd + roll_axis * roll_axis.transpose() * params.roll_accel_psd;
     let (d2, d3) = (dt * dt, dt * dt * dt);
     let s2 = params.own_velocity_sigma * params.own_velocity_sigma;
-    for (o, psd, extra) in [(0usize, qa, s2 * d2), (6usize, qw, 0.0)] {
+    let mut q = Covariance12::zeros();
+    for (o, psd, extra) in [
+        (0usize, q_pos, i3 * (s2 * d2)),
+        (6usize, q_ang, Matrix3::zeros()),
+    ] {
         q.fixed_view_mut::<3, 3>(o, o)
-            .copy_from(&(i3 * (psd * d3 / 3.0 + extra)));
+            .copy_from(&(psd * (d3 / 3.0) + extra));
         q.fixed_view_mut::<3, 3>(o, o + 3)
-            .copy_from(&(i3 * (psd * d2 / 2.0)));
+            .copy_from(&(psd * (d2 / 2.0)));
         q.fixed_view_mut::<3, 3>(o + 3, o)
-            .copy_from(&(i3 * (psd * d2 / 2.0)));
+            .copy_from(&(psd * (d2 / 2.0)));
         q.fixed_view_mut::<3, 3>(o + 3, o + 3)
-            .copy_from(&(i3 * (psd * dt)));
+            .copy_from(&(psd * dt));
     }
     est.cov = f * est.cov * f.transpose() + q;
     est.cov = (est.cov + est.cov.transpose()) * 0.5;
@@ -992,6 +1038,8 @@ pub(crate) mod tests {
         pub yaw_rate: f64,
         /// Target white-noise acceleration PSD (m²/s³) and its generator, if any.
         process: Option<(f64, Xoshiro256PlusPlus)>,
+        /// Target roll oscillation: amplitude (rad) and period (s).
+        pub roll: Option<(f64, f64)>,
     }
 
     impl Scenario {
@@ -1005,6 +1053,7 @@ pub(crate) mod tests {
                 target_vel: Vector3::new(1.4, 0.1, 0.0),
                 yaw_rate: 0.05,
                 process: None,
+                roll: None,
             }
         }
         /// The same with a target that accelerates randomly (white noise of PSD `psd`).
@@ -1037,7 +1086,9 @@ pub(crate) mod tests {
             Pose::from_parts(
                 Translation3::from(self.target_pos),
                 UnitQuaternion::from_euler_angles(
-                    0.0,
+                    self.roll.map_or(0.0, |(a, period)| {
+                        a * (std::f64::consts::TAU * self.t() / period).sin()
+                    }),
                     0.0,
                     self.target_vel.y.atan2(self.target_vel.x),
                 ),
@@ -1236,9 +1287,82 @@ pub(crate) mod tests {
 
     /// Through a gap of missed frames the filter keeps predicting: staleness grows with the time
     /// since the last accepted estimate, the position σ grows, the prediction stays within
-    /// 0.3 m of the truth for 1.5 s; after `lost_after_s` = 2 s the track is lost (one `Lost`
-    /// event), and when estimates return it is re-initialised and re-acquired (`Reacquired` after
-    /// `confirm_count` = 3 measurements).
+    /// 0.3 m of the truth for 1.5 s; after `lost_after_s` = 3 s the track is lost (one `Lost`
+    /// event), and when estimates of the target, which carried on as predicted, return, the
+    /// first one resumes the track (`Reacquired` at once).
+    /// A torpedo target rolling ±10° with a 1.5 s period (what a REMUS does after a throttle
+    /// change) stays tracked with the default roll-axis process noise: no re-initialisation and
+    /// hardly any rejection in 20 s. Without it (`roll_accel_psd` 0) the gate rejects the roll
+    /// and the track is re-initialised.
+    #[test]
+    fn rolling_target_stays_tracked() {
+        let run = |params: FilterParams| {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+            let mut f = RelativePoseFilter::new(params, geometry(), 0).unwrap();
+            let mut s = Scenario {
+                roll: Some((10f64.to_radians(), 1.5)),
+                ..Scenario::new()
+            };
+            let (mut rejected, mut reinit) = (0, 0);
+            for k in 0..400 {
+                f.propagate(s.t(), &s.nav()).unwrap();
+                if k % 2 == 0 {
+                    for e in f.update(&measurement(&s, &mut rng)).unwrap().1 {
+                        rejected += usize::from(e == TrackEvent::OutlierRejected);
+                        reinit += usize::from(e == TrackEvent::Reinitialized);
+                    }
+                }
+                s.step();
+            }
+            (rejected, reinit)
+        };
+        let (rejected, reinit) = run(FilterParams::vehicle());
+        assert_eq!(reinit, 0);
+        assert!(rejected <= 2, "{rejected} of 200 rejected");
+        let (rejected, reinit) = run(FilterParams {
+            roll_accel_psd: 0.0,
+            ..FilterParams::vehicle()
+        });
+        assert!(
+            reinit > 0 && rejected > 20,
+            "{rejected} rejected, {reinit} re-initialised"
+        );
+    }
+
+    /// A lost track whose target did *not* carry on as predicted (here it moved 3 m sideways
+    /// while hidden) is not resumed: the measurement fails the gate, the track is re-initialised
+    /// and re-acquired only after `confirm_count` = 3 consistent measurements.
+    #[test]
+    fn lost_track_of_a_moved_target_is_reinitialised() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut f = RelativePoseFilter::new(FilterParams::vehicle(), geometry(), 0).unwrap();
+        let mut s = Scenario::new();
+        for _ in 0..100 {
+            f.propagate(s.t(), &s.nav()).unwrap();
+            f.update(&measurement(&s, &mut rng)).unwrap();
+            s.step();
+        }
+        for _ in 0..65 {
+            f.propagate(s.t(), &s.nav()).unwrap();
+            s.step();
+        }
+        assert_eq!(f.output().unwrap().state, TrackState::Lost);
+        s.target_pos.y += 3.0;
+        let mut events = Vec::new();
+        for _ in 0..3 {
+            events.extend(f.propagate(s.t(), &s.nav()).unwrap());
+            events.extend(f.update(&measurement(&s, &mut rng)).unwrap().1);
+            s.step();
+        }
+        assert_eq!(
+            events,
+            vec![TrackEvent::Initialized, TrackEvent::Reacquired]
+        );
+        let out = f.output().unwrap();
+        assert_eq!(out.state, TrackState::Tracking);
+        assert!((out.position - s.true_relative()).norm() < 0.3);
+    }
+
     #[test]
     fn predicts_through_gap_then_loses_and_reacquires() {
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
@@ -1258,7 +1382,7 @@ pub(crate) mod tests {
         let mut prev_stale = 0.0;
         let mut prev_sigma = 0.0;
         let mut lost_at = None;
-        for _ in 0..60 {
+        for _ in 0..80 {
             let ev = f.propagate(s.t(), &s.nav()).unwrap();
             let out = f.output().unwrap();
             approx::assert_relative_eq!(out.staleness, s.t() - t_last, epsilon = 1e-9);
@@ -1280,8 +1404,8 @@ pub(crate) mod tests {
             }
             s.step();
         }
-        let lost_at = lost_at.expect("track must be lost after 2 s");
-        assert!((2.0..2.1).contains(&lost_at), "lost at {lost_at}");
+        let lost_at = lost_at.expect("track must be lost after 3 s");
+        assert!((3.0..3.1).contains(&lost_at), "lost at {lost_at}");
         let mut events = Vec::new();
         for _ in 0..3 {
             events.extend(f.propagate(s.t(), &s.nav()).unwrap());
@@ -1290,10 +1414,8 @@ pub(crate) mod tests {
             let _ = o;
             s.step();
         }
-        assert_eq!(
-            events,
-            vec![TrackEvent::Initialized, TrackEvent::Reacquired]
-        );
+        // The target carried on as predicted: the first measurement resumes the track.
+        assert_eq!(events, vec![TrackEvent::Reacquired]);
         assert_eq!(f.output().unwrap().state, TrackState::Tracking);
     }
 
