@@ -7,7 +7,7 @@
 //! |---|---|---|
 //! | `Tracking`, staleness ≤ `fresh_s` | `Normal` | the controller's own law |
 //! | `Tracking`, staleness ≤ `coast_s`, position σ ≤ `max_coast_sigma` | `Coast` | the controller's law on the filter's prediction |
-//! | otherwise, blind for < `search_after_s` | `Hold` | hold the last good heading and depth, slow to `hold_speed_factor` of the last speed (not below `min_speed`, which keeps the fins effective) |
+//! | otherwise, blind for < `search_after_s` | `Hold` | hold the last good heading and depth, slow to `hold_speed_factor` of the last speed (not below `min_speed`, which keeps the fins effective); before the first good demand, keep the current speed |
 //! | blind for ≥ `search_after_s` | `Search` | turn slowly (`search_yaw_rate`) towards where the target was last seen, at `search_speed` |
 //!
 //! Normal control resumes only when the filter reports `Tracking` again (a re-acquired track
@@ -29,7 +29,7 @@ use crate::{ControlError, check_positive, check_range};
 pub struct LostTrackParams {
     /// Staleness up to which the track counts as fresh, s (default 0.5: a few frames at 10 Hz).
     pub fresh_s: f64,
-    /// Staleness up to which the controller coasts on the prediction, s (default 1.5).
+    /// Staleness up to which the controller coasts on the prediction, s (default 2.5).
     pub coast_s: f64,
     /// Largest position σ for coasting, m (default 1.0).
     pub max_coast_sigma: f64,
@@ -51,7 +51,7 @@ impl LostTrackParams {
     pub fn torpedo() -> Self {
         Self {
             fresh_s: 0.5,
-            coast_s: 1.5,
+            coast_s: 2.5,
             max_coast_sigma: 1.0,
             search_after_s: 5.0,
             hold_speed_factor: 0.6,
@@ -172,7 +172,8 @@ pub struct LostTrackSupervisor {
     pub params: LostTrackParams,
     last_heading: Option<f64>,
     last_depth: Option<f64>,
-    last_speed: f64,
+    /// `None` until the first good demand.
+    last_speed: Option<f64>,
     /// Sign of the last good bearing (+1 starboard).
     last_bearing_sign: f64,
     /// When the track was last fresh, s.
@@ -187,7 +188,7 @@ impl LostTrackSupervisor {
             params,
             last_heading: None,
             last_depth: None,
-            last_speed: 0.0,
+            last_speed: None,
             last_bearing_sign: 1.0,
             last_fresh_t: None,
             blind_since: None,
@@ -198,7 +199,7 @@ impl LostTrackSupervisor {
     pub fn record_good(&mut self, heading: f64, depth: f64, speed: f64) {
         self.last_heading = Some(heading);
         self.last_depth = Some(depth);
-        self.last_speed = speed;
+        self.last_speed = Some(speed);
     }
 
     /// How long the vehicle has been blind, s (0 when not).
@@ -231,10 +232,18 @@ impl LostTrackSupervisor {
         // Blind time counts from the last fresh estimate when there was one.
         let blind = t - self.last_fresh_t.unwrap_or(since).min(since);
         if blind < p.search_after_s {
+            // Before the first good demand the vehicle has lost nothing yet: a cruising vehicle
+            // keeps the speed it was launched with while it acquires (a stop-and-hold one,
+            // `hold_speed_factor` 0, stops as always).
+            let speed = match self.last_speed {
+                Some(s) => s * p.hold_speed_factor,
+                None if p.hold_speed_factor > 0.0 => nav.surge().max(0.0),
+                None => 0.0,
+            };
             SafetyMode::Hold {
                 heading,
                 depth,
-                speed: (self.last_speed * p.hold_speed_factor).max(p.min_speed),
+                speed: speed.max(p.min_speed),
             }
         } else {
             SafetyMode::Search {
@@ -416,10 +425,19 @@ mod tests {
             ),
             SafetyMode::Coast
         );
+        assert_eq!(
+            s.assess(
+                2.0,
+                &nav,
+                Some(&track(2.0, TrackState::Tracking, 2.0, port))
+            ),
+            SafetyMode::Coast,
+            "a 2 s occlusion is coasted"
+        );
         match s.assess(
-            2.0,
+            3.0,
             &nav,
-            Some(&track(2.0, TrackState::Tracking, 2.0, port)),
+            Some(&track(3.0, TrackState::Tracking, 3.0, port)),
         ) {
             SafetyMode::Hold {
                 heading,
@@ -455,11 +473,21 @@ mod tests {
             ),
             SafetyMode::Normal
         );
-        // No track at all from the start: hold the current heading and depth.
+        // No track at all from the start: hold the current heading, depth and speed (the
+        // vehicle has lost nothing yet); a stop-and-hold vehicle stops.
         let mut fresh = LostTrackSupervisor::new(LostTrackParams::torpedo()).unwrap();
+        let cruising = Navigation {
+            velocity_body: Vector3::new(1.4, 0.0, 0.0),
+            ..Navigation::default()
+        };
         assert!(matches!(
-            fresh.assess(0.0, &nav, None),
-            SafetyMode::Hold { depth, .. } if depth.abs() < 1e-12
+            fresh.assess(0.0, &cruising, None),
+            SafetyMode::Hold { depth, speed, .. } if depth.abs() < 1e-12 && (speed - 1.4).abs() < 1e-12
+        ));
+        let mut hover = LostTrackSupervisor::new(LostTrackParams::hovering()).unwrap();
+        assert!(matches!(
+            hover.assess(0.0, &cruising, None),
+            SafetyMode::Hold { speed, .. } if speed == 0.0
         ));
     }
 

@@ -25,7 +25,8 @@ use shoal_control::{
     Autopilot, ControlEvents, ControlInput, ControlStatus, Controller, DockingController,
     DockingParams, DockingPhase, FilterGeometry, FilterParams, FormationFollower, FormationLink,
     FormationOffset, FormationParams, HeadingReference, LeaderController, LeaderParams, LosParams,
-    Mode, Navigation, PoseMeasurement, RelativePoseFilter, TrackOutput, TrackState, Waypoint,
+    LostTrackParams, Mode, Navigation, PoseMeasurement, RelativePoseFilter, TrackOutput,
+    TrackState, Waypoint,
 };
 use shoal_dynamics::{
     ContactTarget, DockingOutcome, DockingStationParams, Dynamics, DynamicsConfig, HullParams,
@@ -36,7 +37,7 @@ use shoal_math::Pose;
 use shoal_optics::{Hull, RenderOptions, Roi, Scene};
 use shoal_vision::precise::PreciseParams;
 use shoal_vision::{Estimate, Target};
-use shoal_world::roles::{FollowOffset, FollowReference, MissionEnd, MissionPath};
+use shoal_world::roles::{FollowOffset, FollowReference, LostTrack, MissionEnd, MissionPath};
 use shoal_world::vehicle::RPM;
 use shoal_world::world::{Role, World, WorldVehicle};
 
@@ -484,6 +485,48 @@ const TRANSLATION_SIGMA_MIN: f64 = 0.005;
 /// The estimator's covariance plus a floor. Workaround: shoal_vision's default-mode covariance
 /// is overconfident in rotation (at 10 m it gives σ ≈ 0.02° about one axis while frame-to-frame
 /// scatter is ≈ 0.3°), so the filter's χ² gate rejected every second frame as an outlier.
+/// How much longer than the coast the filter keeps a track when only `coast_s` is set, s.
+const LOST_AFTER_COAST_MARGIN_S: f64 = 0.5;
+
+/// Apply a world's `[vehicles.lost_track]` overrides to the supervisor's and the filter's
+/// parameters, and check the combination (a coast longer than the filter keeps the track would
+/// never happen).
+fn apply_lost_track(
+    lt: &LostTrack,
+    lost: &mut LostTrackParams,
+    filter: &mut FilterParams,
+) -> Result<(), String> {
+    let set = |dst: &mut f64, v: Option<f64>| {
+        if let Some(x) = v {
+            *dst = x;
+        }
+    };
+    set(&mut lost.fresh_s, lt.fresh_s);
+    set(&mut lost.coast_s, lt.coast_s);
+    set(&mut lost.search_after_s, lt.search_after_s);
+    set(&mut lost.hold_speed_factor, lt.hold_speed_factor);
+    set(&mut lost.min_speed, lt.min_speed_mps);
+    set(&mut lost.search_speed, lt.search_speed_mps);
+    set(&mut lost.search_yaw_rate, lt.search_yaw_rate_rad_s);
+    // A coast longer than the filter keeps a track takes the filter's limit with it, unless the
+    // world sets both (then the world file has checked their order).
+    filter.lost_after_s = lt.lost_after_s.unwrap_or(
+        filter
+            .lost_after_s
+            .max(lost.coast_s + LOST_AFTER_COAST_MARGIN_S),
+    );
+    lost.validate().map_err(|e| {
+        format!("[vehicles.lost_track]: {e}; keep fresh_s ≤ coast_s ≤ search_after_s")
+    })?;
+    if lost.coast_s > filter.lost_after_s {
+        return Err(format!(
+            "[vehicles.lost_track]: coast_s = {} is longer than lost_after_s = {} (the filter drops the track first); raise lost_after_s to at least coast_s",
+            lost.coast_s, filter.lost_after_s
+        ));
+    }
+    Ok(())
+}
+
 fn floored_covariance(
     covariance: Option<&nalgebra::Matrix6<f64>>,
     camera_from_pattern: &Pose,
@@ -576,12 +619,14 @@ impl<'w> Sim<'w> {
                         body_from_camera: camera.body_from_camera,
                         target_from_pattern: lights.carrier_from_pattern,
                     };
-                    let filter =
-                        RelativePoseFilter::new(FilterParams::station(), geometry, station)
-                            .map_err(|e| ctl(e.to_string()))?;
+                    let mut params = DockingParams::remus100(station);
+                    let mut filter_params = FilterParams::station();
+                    apply_lost_track(&v.lost_track, &mut params.lost, &mut filter_params)
+                        .map_err(ctl)?;
+                    let filter = RelativePoseFilter::new(filter_params, geometry, station)
+                        .map_err(|e| ctl(e.to_string()))?;
                     let sp = &stations[station].1;
                     let h = v.vehicle.hull;
-                    let mut params = DockingParams::remus100(station);
                     params.mouth_in_station = Vector3::new(sp.mouth_x(), 0.0, 0.0);
                     params.mouth_radius = sp.mouth_radius;
                     params.capture_point_in_body =
@@ -727,6 +772,9 @@ impl<'w> Sim<'w> {
                     if let Some(k) = formation.velocity_feedforward {
                         params.velocity_feedforward = k;
                     }
+                    let mut filter_params = FilterParams::vehicle();
+                    apply_lost_track(&v.lost_track, &mut params.lost, &mut filter_params)
+                        .map_err(ctl)?;
                     let safe_after_s = params.lost.search_after_s;
                     let controller = FormationFollower::new(params, autopilot)
                         .map_err(|e| ctl(e.to_string()))?;
@@ -741,9 +789,8 @@ impl<'w> Sim<'w> {
                             body_from_camera: camera.body_from_camera,
                             target_from_pattern: lights.carrier_from_pattern,
                         };
-                        let filter =
-                            RelativePoseFilter::new(FilterParams::vehicle(), geometry, l.target)
-                                .map_err(|e| ctl(e.to_string()))?;
+                        let filter = RelativePoseFilter::new(filter_params, geometry, l.target)
+                            .map_err(|e| ctl(e.to_string()))?;
                         let mut w = Watch::new(Watched::Vehicle(l.target), filter);
                         for o in &world.disturbances.occlusions {
                             if o.vehicles.is_empty() || o.vehicles.contains(&k) {

@@ -128,6 +128,59 @@ fn degraded_blind_follower_turns_safe_and_reacquires() {
     assert_eq!(again.formation_metrics(), f);
 }
 
+/// `worlds/degraded.toml`, first 20 s, with f1's 2 s occlusion moved to 10–12 s. By default f1
+/// coasts through it on the filter's prediction (no hold, the first pose after the window
+/// resumes the track at once) and keeps its slot; with `[vehicles.lost_track] coast_s = 0.5` it
+/// holds at a slowed speed for over a second and falls behind the slot.
+#[test]
+fn brief_occlusion_is_coasted_unless_the_world_says_otherwise() {
+    let edit = |lost: &'static str| {
+        move |t: String| {
+            short(20.0)(t)
+                .replace(
+                    "start_s = 40.0\nend_s = 42.0",
+                    "start_s = 10.0\nend_s = 12.0",
+                )
+                .replace(
+                    "start_s = 110.0\nend_s = 112.0",
+                    "start_s = 18.0\nend_s = 19.0",
+                )
+                .replacen(
+                    "[[vehicles.follow]]\ntarget = \"leader\"",
+                    &format!("{lost}\n[[vehicles.follow]]\ntarget = \"leader\""),
+                    1,
+                )
+        }
+    };
+    let f1 = |w: &World| {
+        run(w)
+            .formation_metrics()
+            .into_iter()
+            .find(|m| m.vehicle == "f1")
+            .unwrap()
+    };
+    let coasted = f1(&world("degraded.toml", edit("")));
+    let held = f1(&world(
+        "degraded.toml",
+        edit("[vehicles.lost_track]\ncoast_s = 0.5"),
+    ));
+    let reacq = coasted.links[0].reacquisition_s[0].expect("re-acquired");
+    assert!(reacq <= 0.5, "re-acquired {reacq} s after the occlusion");
+    assert!(coasted.links[0].longest_gap_s >= 2.0, "{coasted:?}");
+    assert!(
+        held.safe_mode_s > coasted.safe_mode_s + 1.0,
+        "hold {} s, coast {} s",
+        held.safe_mode_s,
+        coasted.safe_mode_s
+    );
+    let err = |m: &shoal_sim::FormationMetrics| m.links[0].range_error_max_m.unwrap();
+    assert!(err(&coasted) < 0.25, "{coasted:?}");
+    assert!(
+        err(&held) > err(&coasted) + 0.1,
+        "held {held:?}, coasted {coasted:?}"
+    );
+}
+
 /// `worlds/formation_diamond4.toml`, first 20 s (before the leader's step): the wings hold their
 /// slots beside and behind the leader, and the tail holds the slot it averages from both wings'
 /// tracks.

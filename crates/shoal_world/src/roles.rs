@@ -32,6 +32,17 @@
 //! # or along_m / across_m / down_m
 //! weight = 1.0
 //!
+//! [vehicles.lost_track]           # optional, followers and docking vehicles: when the watched
+//!                                 # lights are not seen (every key optional; defaults: shoal_control)
+//! coast_s = 2.5                   # steer on the filter's prediction this long
+//! lost_after_s = 3.0              # the filter calls the track lost (≥ coast_s; default 3 s,
+//!                                 # or coast_s + 0.5 s when only coast_s is given)
+//! search_after_s = 5.0            # hold heading, depth, slowed speed until then; then search
+//! hold_speed_factor = 0.6         # hold speed, share of the last good speed
+//! min_speed_mps = 0.5             # lowest hold speed (keeps the fins effective)
+//! search_speed_mps = 0.8
+//! search_yaw_rate_deg_s = 5.7
+//!
 //! [disturbances]
 //! frame_drop_probability = 0.2    # each camera frame lost with this probability
 //! [[disturbances.occlusions]]     # the watched lights are hidden (a silt cloud)
@@ -73,6 +84,98 @@ struct RawLawnmower {
     depth_m: f64,
     #[serde(default = "yes")]
     starboard: bool,
+}
+
+/// `[vehicles.lost_track]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawLostTrack {
+    fresh_s: Option<f64>,
+    coast_s: Option<f64>,
+    lost_after_s: Option<f64>,
+    search_after_s: Option<f64>,
+    hold_speed_factor: Option<f64>,
+    min_speed_mps: Option<f64>,
+    search_speed_mps: Option<f64>,
+    search_yaw_rate_deg_s: Option<f64>,
+}
+
+/// Overrides of a closed-loop vehicle's lost-track behaviour (`None`: the controller's default).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LostTrack {
+    /// Staleness up to which the track counts as fresh, s.
+    pub fresh_s: Option<f64>,
+    /// Staleness up to which the controller steers on the filter's prediction, s.
+    pub coast_s: Option<f64>,
+    /// Time without an accepted estimate after which the filter calls the track lost, s.
+    pub lost_after_s: Option<f64>,
+    /// Blind time after which the vehicle searches, s.
+    pub search_after_s: Option<f64>,
+    /// Hold speed as a share of the last good speed.
+    pub hold_speed_factor: Option<f64>,
+    /// Lowest hold speed, m/s.
+    pub min_speed_mps: Option<f64>,
+    /// Search speed, m/s.
+    pub search_speed_mps: Option<f64>,
+    /// Search turn rate, rad/s.
+    pub search_yaw_rate_rad_s: Option<f64>,
+}
+
+/// Check a `[vehicles.lost_track]` table: every value finite and in range, and the times that
+/// are given in order (`fresh_s ≤ coast_s ≤ lost_after_s`, `coast_s ≤ search_after_s`).
+pub(crate) fn parse_lost_track(
+    src: &SourceFile,
+    idx: &str,
+    raw: &RawLostTrack,
+) -> Result<LostTrack, SchemaError> {
+    let at = |key: &'static str| ["vehicles", idx, "lost_track", key];
+    let check = |key: &'static str, v: Option<f64>, lo: f64, hi: f64, what: &str| {
+        if let Some(x) = v {
+            finite(src, &at(key), x)?;
+            if !(lo..=hi).contains(&x) {
+                return Err(src.error_at(&at(key), format!("must lie in {lo} … {hi} ({what})")));
+            }
+        }
+        Ok(v)
+    };
+    let lt = LostTrack {
+        fresh_s: check("fresh_s", raw.fresh_s, 0.0, 1e4, "s")?,
+        coast_s: check("coast_s", raw.coast_s, 0.0, 1e4, "s")?,
+        lost_after_s: check("lost_after_s", raw.lost_after_s, 1e-3, 1e4, "s")?,
+        search_after_s: check("search_after_s", raw.search_after_s, 0.0, 1e4, "s")?,
+        hold_speed_factor: check(
+            "hold_speed_factor",
+            raw.hold_speed_factor,
+            0.0,
+            1.0,
+            "a share of the last good speed",
+        )?,
+        min_speed_mps: check("min_speed_mps", raw.min_speed_mps, 0.0, 10.0, "m/s")?,
+        search_speed_mps: check("search_speed_mps", raw.search_speed_mps, 0.0, 10.0, "m/s")?,
+        search_yaw_rate_rad_s: check(
+            "search_yaw_rate_deg_s",
+            raw.search_yaw_rate_deg_s,
+            0.0,
+            114.0,
+            "°/s",
+        )?
+        .map(f64::to_radians),
+    };
+    for (a, va, b, vb) in [
+        ("fresh_s", lt.fresh_s, "coast_s", lt.coast_s),
+        ("coast_s", lt.coast_s, "lost_after_s", lt.lost_after_s),
+        ("coast_s", lt.coast_s, "search_after_s", lt.search_after_s),
+    ] {
+        if let (Some(x), Some(y)) = (va, vb)
+            && x > y
+        {
+            return Err(src.error_at(
+                &at(b),
+                format!("{b} = {y} is shorter than {a} = {x}; make {b} at least {x}"),
+            ));
+        }
+    }
+    Ok(lt)
 }
 
 fn yes() -> bool {

@@ -206,6 +206,7 @@ struct RawVehicleEntry {
     lights: Option<RawLights>,
     #[serde(default)]
     navigation: RawNavigation,
+    lost_track: Option<crate::roles::RawLostTrack>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -330,6 +331,9 @@ pub struct WorldVehicle {
     pub camera: Option<VehicleCamera>,
     pub lights: Option<Lights>,
     pub navigation: NavigationNoise,
+    /// Overrides of the lost-track behaviour (`[vehicles.lost_track]`; followers and docking
+    /// vehicles only).
+    pub lost_track: crate::roles::LostTrack,
 }
 
 /// What drives a vehicle.
@@ -648,6 +652,12 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
                 heading_sigma_rad: n.heading_sigma_deg.to_radians(),
                 velocity_sigma_mps: n.velocity_sigma_mps,
             },
+            lost_track: v
+                .lost_track
+                .as_ref()
+                .map(|l| crate::roles::parse_lost_track(src, &idx, l))
+                .transpose()?
+                .unwrap_or_default(),
         });
     }
     if vehicles.is_empty() {
@@ -1074,6 +1084,12 @@ fn resolve_roles(
             return Err(src.error_at(
                 &["vehicles", &idx, "follow"],
                 "[[vehicles.follow]] and `reference` need role = \"follower\"",
+            ));
+        }
+        if rv.lost_track.is_some() && !matches!(role_name, Some("follower" | "docking")) {
+            return Err(src.error_at(
+                &["vehicles", &idx, "lost_track"],
+                "[vehicles.lost_track] is the behaviour of a vehicle that loses what it watches; it needs role = \"follower\" or \"docking\"",
             ));
         }
         let needs_camera = |what: &str| -> Result<&VehicleCamera, SchemaError> {

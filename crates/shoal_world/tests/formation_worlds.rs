@@ -158,3 +158,69 @@ fn impossible_formations_are_refused_with_their_place() {
     .unwrap_err();
     assert!(e.contains("above the physics rate"), "{e}");
 }
+
+/// `[vehicles.lost_track]`: read into the vehicle; out-of-range values, times out of order and
+/// the table on a vehicle that watches nothing are refused with their key.
+#[test]
+fn lost_track_table_is_read_and_checked() {
+    let table = |body: &str| {
+        let body = body.to_owned();
+        move |t: String| {
+            t.replacen(
+                "[[vehicles.follow]]\ntarget = \"leader\"",
+                &format!("{body}\n[[vehicles.follow]]\ntarget = \"leader\""),
+                1,
+            )
+        }
+    };
+    let w = load(
+        "formation_line3.toml",
+        table("[vehicles.lost_track]\ncoast_s = 3.5\nlost_after_s = 4.0\nsearch_yaw_rate_deg_s = 10.0"),
+    )
+    .unwrap();
+    let lt = w.vehicles[1].lost_track;
+    assert_eq!((lt.coast_s, lt.lost_after_s), (Some(3.5), Some(4.0)));
+    assert!((lt.search_yaw_rate_rad_s.unwrap() - 10f64.to_radians()).abs() < 1e-12);
+    assert_eq!(lt.search_after_s, None);
+    assert_eq!(
+        w.vehicles[2].lost_track,
+        shoal_world::roles::LostTrack::default()
+    );
+
+    let e = load(
+        "formation_line3.toml",
+        table("[vehicles.lost_track]\nhold_speed_factor = 1.5"),
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("`vehicles[1].lost_track.hold_speed_factor`") && e.contains("0 … 1"),
+        "{e}"
+    );
+    let e = load(
+        "formation_line3.toml",
+        table("[vehicles.lost_track]\ncoast_s = 6.0\nsearch_after_s = 5.0"),
+    )
+    .unwrap_err();
+    assert!(
+        e.contains("`vehicles[1].lost_track.search_after_s`") && e.contains("at least 6"),
+        "{e}"
+    );
+    let e = load(
+        "formation_line3.toml",
+        table("[vehicles.lost_track]\ncoast = 2.0"),
+    )
+    .unwrap_err();
+    assert!(e.contains("coast"), "{e}");
+    let e = load("formation_line3.toml", |t| {
+        t.replacen(
+            "[vehicles.mission]",
+            "[vehicles.lost_track]\ncoast_s = 2.0\n[vehicles.mission]",
+            1,
+        )
+    })
+    .unwrap_err();
+    assert!(
+        e.contains("`vehicles[0].lost_track`") && e.contains("role = \"follower\""),
+        "{e}"
+    );
+}
