@@ -38,12 +38,18 @@
 //!   of is slow; wedged (not moving although asked to go ahead, `stall_time_s`), it goes
 //!   astern for `astern_time_s`. A fully actuated one flies to the standoff point
 //!   `m + standoff_distance · a` facing the station. `Reorient`: turn to face the station
-//!   until it is tracked with a heading error under `reorient_heading`, then `Approach` with
+//!   (a torpedo vehicle with the mouth inside its turning circle first flies straight on until
+//!   it is clear, else it would circle the station) until it is tracked with a heading error
+//!   under `reorient_heading`, then `Approach` with
 //!   one more retry used (a re-orientation longer than `reacquire_timeout_s`
 //!   also uses a retry and backs off again); after `max_retries` retries, `Failed` (stop, hold
 //!   depth).
 
 use nalgebra::Vector3;
+
+/// How far outside the turning circle the mouth must be before a re-orienting torpedo vehicle
+/// that was opening the distance turns towards it (a share of the radius; hysteresis).
+const OPENING_CLEARANCE: f64 = 1.2;
 
 use crate::actuator::ActuatorCommand;
 use crate::autopilot::{Autopilot, Demand};
@@ -203,6 +209,11 @@ pub struct DockingParams {
     pub max_bearing_to_station: f64,
     /// Heading error to the station that ends the re-orientation, rad (default 15°).
     pub reorient_heading: f64,
+    /// Turning radius of a torpedo vehicle at `reorient_speed` with the rudder at its limit, m
+    /// (REMUS default 7; 0 turns the check off). When the mouth lies inside the circle the
+    /// vehicle would turn on, turning towards it only circles it; the vehicle first flies
+    /// straight on until the mouth is clear of that circle (by 20 %), then turns.
+    pub turn_radius: f64,
     /// Retries before giving up (default 3).
     pub max_retries: u32,
     /// Longest re-orientation without re-acquiring the station, s; then the retry counts as
@@ -257,6 +268,7 @@ impl DockingParams {
             astern_time_s: 8.0,
             max_bearing_to_station: 20f64.to_radians(),
             reorient_heading: 15f64.to_radians(),
+            turn_radius: 7.0,
             max_retries: 3,
             reacquire_timeout_s: 60.0,
             lost: LostTrackParams::torpedo(),
@@ -338,6 +350,7 @@ impl DockingParams {
         check_range("docking.astern_speed", self.astern_speed, 0.0, 10.0)?;
         check_range("docking.astern_time_s", self.astern_time_s, 0.0, 1e3)?;
         check_range("docking.loop_offset", self.loop_offset, 0.0, 1e3)?;
+        check_range("docking.turn_radius", self.turn_radius, 0.0, 1e3)?;
         check_range(
             "docking.early_abort_distance",
             self.early_abort_distance,
@@ -472,6 +485,9 @@ pub struct DockingController {
     stalled_since: Option<f64>,
     /// Going astern out of a stall until this time, s, on this heading, rad.
     astern: Option<(f64, f64)>,
+    /// Re-orienting with the mouth inside the turning circle: the heading held while opening
+    /// the distance, rad.
+    opening: Option<f64>,
 }
 
 impl DockingController {
@@ -498,6 +514,7 @@ impl DockingController {
             brake_on_loop: false,
             stalled_since: None,
             astern: None,
+            opening: None,
         })
     }
 
@@ -662,6 +679,31 @@ impl DockingController {
             Some(c) => c,
             None => m,
         });
+    }
+
+    /// The heading a torpedo vehicle re-orients on: towards the mouth, unless the mouth lies
+    /// inside the circle it would turn on (see [`DockingParams::turn_radius`]); then straight on
+    /// until the mouth is 20 % outside that circle.
+    fn reorient_heading(&mut self, nav: &Navigation, to_mouth: f64, mouth: Vector3<f64>) -> f64 {
+        let p = &self.params;
+        let yaw = nav.yaw();
+        let err = wrap_angle(to_mouth - yaw);
+        if self.autopilot.is_holonomic() || p.turn_radius <= 0.0 || err.abs() <= p.reorient_heading
+        {
+            self.opening = None;
+            return to_mouth;
+        }
+        // Centre of the turn towards the mouth (to starboard for a positive error).
+        let side = err.signum();
+        let centre = nav.position.xy()
+            + nalgebra::Vector2::new(-yaw.sin(), yaw.cos()) * (side * p.turn_radius);
+        let from_centre = (mouth.xy() - centre).norm();
+        match self.opening {
+            Some(_) if from_centre >= OPENING_CLEARANCE * p.turn_radius => self.opening = None,
+            None if from_centre < p.turn_radius => self.opening = Some(yaw),
+            _ => {}
+        }
+        self.opening.unwrap_or(to_mouth)
     }
 
     /// Stall recovery of a torpedo vehicle in `BackOff` and `Reorient` (see
@@ -880,6 +922,7 @@ impl Controller for DockingController {
         }
         if self.phase != phase_before {
             self.phase_t = input.t;
+            self.opening = None;
         }
         // Demands.
         let hold = Demand::Station {
@@ -970,7 +1013,7 @@ impl Controller for DockingController {
             DockingPhase::Reorient => {
                 let m = self.mouth_nav.unwrap_or(nav.position);
                 let d = m - nav.position;
-                let heading = d.y.atan2(d.x);
+                let heading = self.reorient_heading(nav, d.y.atan2(d.x), m);
                 if self.autopilot.is_holonomic() {
                     Demand::Station {
                         position_error: Vector3::zeros(),
@@ -1216,25 +1259,31 @@ mod tests {
 
     /// Giving up: when every estimate is 1.2 m off sideways, the vehicle homes on the wrong
     /// axis and strikes the rim (contact without capture); no retry docks, and after
-    /// `max_retries` = 2 retries the docking fails and the propeller stops. (In this test model
-    /// the loop back ends 6 m off the axis inside the vehicle's turning circle, and the
-    /// re-orientation circles the station until its timeout: that also uses a retry.)
+    /// `max_retries` = 2 retries the docking fails and the propeller stops. In this test model
+    /// the loop back ends 6 m off the axis inside the vehicle's turning circle (radius about
+    /// 8 m at 1 m/s): the re-orientation flies straight on until the mouth is clear of it and
+    /// then faces the station, so no retry is lost to a re-orientation timeout. With the check
+    /// off (`turn_radius` 0) the re-orientation circles the station until its timeout.
     #[test]
     fn gives_up_after_max_retries() {
         use DockingPhase::*;
-        let params = DockingParams {
-            max_retries: 2,
-            ..DockingParams::remus100(0)
+        let attempt = |turn_radius: f64| {
+            let params = DockingParams {
+                max_retries: 2,
+                turn_radius,
+                ..DockingParams::remus100(0)
+            };
+            run(
+                torpedo(Vector3::new(10.0, 0.0, 5.0), std::f64::consts::PI),
+                Autopilot::remus100().unwrap(),
+                &params,
+                600.0,
+                &|_, _| false,
+                1.2,
+                3,
+            )
         };
-        let r = run(
-            torpedo(Vector3::new(10.0, 0.0, 5.0), std::f64::consts::PI),
-            Autopilot::remus100().unwrap(),
-            &params,
-            600.0,
-            &|_, _| false,
-            1.2,
-            3,
-        );
+        let r = attempt(DockingParams::remus100(0).turn_radius);
         let h = r.controller.history();
         eprintln!("{h:?}");
         assert_eq!(h.last(), Some(&Failed));
@@ -1247,16 +1296,24 @@ mod tests {
         assert_eq!(aborts.len(), 3, "{:?}", r.notes);
         assert!(aborts[0].contains("contact without capture"), "{aborts:?}");
         assert!(
-            aborts
-                .iter()
-                .all(|n| n.contains("contact without capture") || n.contains("not re-acquired")),
+            !aborts.iter().any(|n| n.contains("not re-acquired")),
             "{aborts:?}"
         );
+        assert_eq!(h.iter().filter(|p| **p == Approach).count(), 3, "{h:?}");
         assert!(!h.contains(&Captured));
         assert!(matches!(
             r.final_command,
             Some(ActuatorCommand::Torpedo { propeller_rate, .. }) if propeller_rate == 0.0
         ));
+        let circling = attempt(0.0);
+        assert!(
+            circling
+                .notes
+                .iter()
+                .any(|n| n.contains("station not re-acquired")),
+            "{:?}",
+            circling.notes
+        );
     }
 
     /// A synthetic station track: station `ahead` m north of the vehicle (at the origin, heading
