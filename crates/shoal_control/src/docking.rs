@@ -49,7 +49,7 @@ use nalgebra::Vector3;
 
 /// How far outside the turning circle the mouth must be before a re-orienting torpedo vehicle
 /// that was opening the distance turns towards it (a share of the radius; hysteresis).
-const OPENING_CLEARANCE: f64 = 1.2;
+const OPENING_CLEARANCE: f64 = 1.1;
 
 use crate::actuator::ActuatorCommand;
 use crate::autopilot::{Autopilot, Demand};
@@ -210,9 +210,13 @@ pub struct DockingParams {
     /// Heading error to the station that ends the re-orientation, rad (default 15°).
     pub reorient_heading: f64,
     /// Turning radius of a torpedo vehicle at `reorient_speed` with the rudder at its limit, m
-    /// (REMUS default 7; 0 turns the check off). When the mouth lies inside the circle the
+    /// (REMUS default 5; 0 turns the check off). When the mouth lies inside the circle the
     /// vehicle would turn on, turning towards it only circles it; the vehicle first flies
-    /// straight on until the mouth is clear of that circle (by 20 %), then turns.
+    /// straight on until the mouth is clear of that circle (by 10 %), then turns. Give a little
+    /// less than the vehicle's real radius (shoal's REMUS 100 turns on about 6 m at 1 m/s):
+    /// a larger value sends it straight on where a turn would have reached the station
+    /// (`docking_coastal` with 7 m: 52 of 100 retries lost, against 98 of 100 docked without
+    /// the check).
     pub turn_radius: f64,
     /// Retries before giving up (default 3).
     pub max_retries: u32,
@@ -268,7 +272,7 @@ impl DockingParams {
             astern_time_s: 8.0,
             max_bearing_to_station: 20f64.to_radians(),
             reorient_heading: 15f64.to_radians(),
-            turn_radius: 7.0,
+            turn_radius: 5.0,
             max_retries: 3,
             reacquire_timeout_s: 60.0,
             lost: LostTrackParams::torpedo(),
@@ -683,7 +687,7 @@ impl DockingController {
 
     /// The heading a torpedo vehicle re-orients on: towards the mouth, unless the mouth lies
     /// inside the circle it would turn on (see [`DockingParams::turn_radius`]); then straight on
-    /// until the mouth is 20 % outside that circle.
+    /// until the mouth is 10 % outside that circle.
     fn reorient_heading(&mut self, nav: &Navigation, to_mouth: f64, mouth: Vector3<f64>) -> f64 {
         let p = &self.params;
         let yaw = nav.yaw();
@@ -1261,9 +1265,10 @@ mod tests {
     /// axis and strikes the rim (contact without capture); no retry docks, and after
     /// `max_retries` = 2 retries the docking fails and the propeller stops. In this test model
     /// the loop back ends 6 m off the axis inside the vehicle's turning circle (radius about
-    /// 8 m at 1 m/s): the re-orientation flies straight on until the mouth is clear of it and
-    /// then faces the station, so no retry is lost to a re-orientation timeout. With the check
-    /// off (`turn_radius` 0) the re-orientation circles the station until its timeout.
+    /// 8 m at 1 m/s, given as `turn_radius`): the re-orientation flies straight on until the
+    /// mouth is clear of it and then faces the station, so no retry is lost to a
+    /// re-orientation timeout. With the check off (`turn_radius` 0) the re-orientation circles
+    /// the station until its timeout.
     #[test]
     fn gives_up_after_max_retries() {
         use DockingPhase::*;
@@ -1283,7 +1288,9 @@ mod tests {
                 3,
             )
         };
-        let r = attempt(DockingParams::remus100(0).turn_radius);
+        // The test model's steady turn at 1 m/s and full rudder: r = 1.2 · 13.6° · (1/1.5)².
+        let model_radius = 1.0 / (1.2 * 13.6f64.to_radians() / 2.25);
+        let r = attempt(model_radius);
         let h = r.controller.history();
         eprintln!("{h:?}");
         assert_eq!(h.last(), Some(&Failed));
