@@ -13,7 +13,11 @@
 //!    hypotheses, each solved by IPPE (Collins & Bartoli 2014, hand-written) on the crossings;
 //!    non-physical hypotheses (a segment behind its outlet, an outlet behind the camera) dropped.
 //! 5. [`refine`]: Levenberg–Marquardt on the wing-light points and the beam lines together,
-//!    whitened by their covariances; a 6×6 pose covariance.
+//!    whitened by their covariances; a 6×6 pose covariance propagated from the lines'
+//!    uncertainties ([`ridge::BeamLine::uncertainty`]: section scatter, inflated for residuals
+//!    correlated along the line, plus the offset a brightness gradient causes) through the
+//!    refinement, with its curvature along the widest directions and the lines' variance factor
+//!    ([`refine::pose_covariance`]).
 //!
 //! **Symmetry rule.** Poses `T` and `T ∘ S` for a symmetry `S` of the pattern ([`model`]) give
 //! the same image when the beams look alike. When `target.relative_power` makes the beams differ,
@@ -52,7 +56,7 @@ use coarse::CoarseParams;
 use colour::Matched;
 use ippe::PlanarPose;
 use model::PatternModel;
-use refine::Pinhole;
+use refine::{CovarianceParams, Pinhole};
 use register::{Candidate, RegisterParams};
 use ridge::{BeamLine, RidgeParams};
 
@@ -88,6 +92,9 @@ pub struct PreciseParams {
     pub min_image_side: u32,
     /// Lines whose median peak signal is below this many pixel-noise sigmas are dropped.
     pub min_line_snr: f64,
+    /// How the reported pose covariance models the lines ([`refine::pose_covariance`]); the
+    /// rotation and translation sigma gates above use that covariance.
+    pub covariance: CovarianceParams,
 }
 
 impl Default for PreciseParams {
@@ -110,6 +117,7 @@ impl Default for PreciseParams {
             power_max_dcos: 0.15,
             min_image_side: 16,
             min_line_snr: 4.5,
+            covariance: CovarianceParams::default(),
         }
     }
 }
@@ -327,8 +335,41 @@ pub fn estimate_with(
         }
     }
     let chosen = choose_twin(&model, &det.lines, best, target, params);
-    gate(&model, &k, best, &chosen.0, params)?;
-    Ok(build_estimate(&model, target, &det.lines, best, &chosen))
+    let covariance = refine::pose_covariance(
+        &best.problem,
+        &model,
+        &best.refined.pose,
+        &params.covariance,
+    )
+    .ok_or_else(|| EstimateError::Solver {
+        detail: "the pose covariance could not be propagated from the lines".into(),
+    })?;
+    let covariance = twin_covariance(&best.refined.pose, &chosen.0, &covariance.covariance);
+    gate(&model, best, &chosen.0, &covariance, params)?;
+    Ok(build_estimate(
+        &model,
+        target,
+        &det.lines,
+        &chosen,
+        &covariance,
+    ))
+}
+
+/// The covariance of `twin = best ∘ S` from that of `best` (left increments `(ω, δt)` of
+/// `R ← exp([ω]×) R`, `t ← t + δt`). With `S: X ↦ R_s X + t_s`, the twin's rotation `R R_s`
+/// takes the same ω, and its translation `R t_s + t` moves by `δt + ω × (R t_s)`: the Jacobian
+/// is `[[I, 0], [−[R t_s]×, I]]`, the identity when the symmetry fixes the pattern's origin.
+fn twin_covariance(
+    best: &PlanarPose,
+    twin: &PlanarPose,
+    cov: &nalgebra::Matrix6<f64>,
+) -> nalgebra::Matrix6<f64> {
+    // R t_s = twin.t − best.t.
+    let lever = twin.translation - best.translation;
+    let mut j = nalgebra::Matrix6::identity();
+    j.fixed_view_mut::<3, 3>(3, 0)
+        .copy_from(&(-lever.cross_matrix()));
+    j * cov * j.transpose()
 }
 
 /// The symmetric twin of the best candidate picked by brightness, then by the rule.
@@ -375,9 +416,9 @@ fn choose_twin(
 
 fn gate(
     model: &PatternModel,
-    k: &Pinhole,
     best: &Candidate,
     pose: &PlanarPose,
+    covariance: &nalgebra::Matrix6<f64>,
     params: &PreciseParams,
 ) -> Result<(), EstimateError> {
     let unreliable = |detail: String| Err(EstimateError::Unreliable { detail });
@@ -410,7 +451,7 @@ fn gate(
             params.max_line_rms_px
         ));
     }
-    let (sr, st) = refine::sigmas(&best.refined.covariance);
+    let (sr, st) = refine::sigmas(covariance);
     if !(sr <= params.max_rotation_sigma) {
         return unreliable(format!(
             "rotation uncertain by {:.2}° (> {:.2}°)",
@@ -425,7 +466,6 @@ fn gate(
             100.0 * params.max_translation_sigma
         ));
     }
-    let _ = k;
     Ok(())
 }
 
@@ -433,8 +473,8 @@ fn build_estimate(
     model: &PatternModel,
     target: &Target,
     lines: &[BeamLine],
-    best: &Candidate,
     chosen: &(PlanarPose, Vec<(usize, usize)>),
+    covariance: &nalgebra::Matrix6<f64>,
 ) -> Estimate {
     let (pose, assign) = chosen;
     let ki = target.camera.intrinsics;
@@ -471,12 +511,10 @@ fn build_estimate(
             ImageLine {
                 a: Point2::new(a.x, a.y),
                 b: Point2::new(b.x, b.y),
-                covariance: Some(l.covariance),
+                covariance: Some(l.uncertainty),
             }
         })
         .collect();
-    // The covariance of the twin: ω is a left (camera-frame) increment, so it is unchanged;
-    // t likewise.
     Estimate {
         camera_from_pattern: to_pose(pose),
         wing_lights_px: wing_lights_px
@@ -485,6 +523,6 @@ fn build_estimate(
             .collect(),
         lines: image_lines,
         reprojection_rms_px,
-        covariance: Some(best.refined.covariance),
+        covariance: Some(*covariance),
     }
 }

@@ -8,6 +8,31 @@
 //! the centroid's inverse variance up to a constant) with Huber then Tukey reweighting on the
 //! residuals, recentring the sections on the fit between passes. The line's covariance of
 //! (angle of the normal, distance) is `s² (JᵀWJ)⁻¹` with `s²` the weighted residual variance.
+//!
+//! That covariance weights the line in the pose refinement. As the line's *error* it is too
+//! small in two ways, and [`BeamLine::uncertainty`] adds both (the fit, its weights and so the
+//! line and the pose do not change):
+//!
+//! - **Correlated sections.** The covariance treats the sections as independent. A systematic
+//!   error that drifts slowly along the beam (a faint beam of another colour crossing at a small
+//!   angle, the glow near a wing-light crossing, a ridge narrower than a pixel whose sub-pixel
+//!   phase changes slowly along a line close to a pixel axis) makes neighbouring residuals
+//!   alike, and `n` such residuals tell less than `n` independent ones.
+//!   [`BeamLine::correlation_factor`] measures how much less by batch means (Flegal & Jones
+//!   2010, the standard error of a mean of correlated samples): the whitened residuals, in their
+//!   order along the line, are summed in consecutive batches of `b = ⌊√n⌋`; with independent
+//!   residuals each batch sum has variance `b s²`, and the mean of `(batch sum)² / (b s²)` is the
+//!   factor (the integrated autocorrelation time, at least 1) by which the variance of the fitted
+//!   line exceeds the covariance.
+//! - **Oblique sections on a graded beam.** A section runs along a pixel axis, at an angle `θ` to
+//!   the beam's normal. Where the beam's brightness changes along its length (attenuation, range,
+//!   the phase function), by `κ` in log signal per pixel, the ridge seen in the section is
+//!   brighter on one side, and its centroid sits off the axis by `κ w² sin θ cos θ` (`w` the
+//!   second-moment width in the section; for a ridge `I(s) g(q)` the section at offset `o` sees
+//!   `s = o sin θ`, `q = o cos θ`, so the centroid moves by `κ sin θ ⟨o²⟩` along the section,
+//!   `cos θ` of that across the beam). With `κ` nearly constant this offsets the whole line
+//!   alike, which the residuals cannot show: [`BeamLine::gradient_bias_px`], added as an
+//!   uncertainty of `d`.
 
 use image::RgbImage;
 use nalgebra::{Matrix2, Vector2};
@@ -75,8 +100,17 @@ pub struct BeamLine {
     /// Unit normal `(cos φ, sin φ)` and distance: the line is `n · p = d`.
     pub normal: Vector2<f64>,
     pub d: f64,
-    /// Covariance of `(φ, d)`.
+    /// Covariance of `(φ, d)` from the scatter of the sections, treating them as independent
+    /// (the inverse weights of the line in the pose refinement).
     pub covariance: Matrix2<f64>,
+    /// Covariance of `(φ, d)` as the line's error (see the module doc):
+    /// `covariance × correlation_factor`, plus `gradient_bias_px²` on `d`.
+    pub uncertainty: Matrix2<f64>,
+    /// Integrated autocorrelation time of the whitened centroid residuals along the line, ≥ 1.
+    pub correlation_factor: f64,
+    /// Size of the offset of the whole line from the beam's axis that the beam's brightness
+    /// gradient causes in sections cut along a pixel axis, pixels.
+    pub gradient_bias_px: f64,
     /// End points of the supported part (on the line).
     pub a: Vector2<f64>,
     pub b: Vector2<f64>,
@@ -120,6 +154,24 @@ impl BeamLine {
     #[must_use]
     pub fn length(&self) -> f64 {
         (self.b - self.a).norm()
+    }
+
+    /// The same line turned by `dphi` (radians) and moved by `dd` (pixels) in `(φ, d)`, its end
+    /// points keeping their along-line coordinates (for derivatives with respect to the line).
+    #[must_use]
+    pub fn perturbed(&self, dphi: f64, dd: f64) -> Self {
+        let (ta, tb) = (self.along(self.a), self.along(self.b));
+        let phi = self.phi() + dphi;
+        let normal = Vector2::new(phi.cos(), phi.sin());
+        let d = self.d + dd;
+        let dir = Vector2::new(-normal.y, normal.x);
+        Self {
+            normal,
+            d,
+            a: normal * d + dir * ta,
+            b: normal * d + dir * tb,
+            ..*self
+        }
     }
 }
 
@@ -342,6 +394,7 @@ pub fn refine(
             t0: tmin - 2.0 * block,
             t1: tmax + 2.0 * block,
         };
+        let gradient_bias_px = gradient_bias(&sections, &fit.kept, dir, width);
         let mut signals: Vec<f64> = fit.kept.iter().map(|&i| sections[i].signal).collect();
         let mut snrs: Vec<f64> = fit
             .kept
@@ -352,6 +405,10 @@ pub fn refine(
             normal: fit.normal,
             d: fit.d,
             covariance: fit.covariance,
+            uncertainty: fit.covariance * fit.correlation_factor
+                + Matrix2::new(0.0, 0.0, 0.0, gradient_bias_px * gradient_bias_px),
+            correlation_factor: fit.correlation_factor,
+            gradient_bias_px,
             a: foot + dir * tmin,
             b: foot + dir * tmax,
             brightness: median(&mut signals),
@@ -368,6 +425,40 @@ pub fn refine(
     result
 }
 
+/// The offset of the centroids from the beam's axis that a brightness gradient along the beam
+/// causes in sections cut along a pixel axis rather than across the beam (see the module doc):
+/// `|κ| w² |sin θ cos θ|`, with `κ` the slope of the log section signal along the line (per
+/// pixel, signal-weighted least squares over the kept sections), `w` the ridge's second-moment
+/// width in the section and `θ` the angle between the line and the section's normal axis
+/// (`sin θ cos θ = dir_x dir_y` for the unit direction).
+fn gradient_bias(sections: &[Section], kept: &[usize], dir: Vector2<f64>, width: f64) -> f64 {
+    let (mut sw, mut st, mut sy) = (0.0, 0.0, 0.0);
+    for &i in kept {
+        let s = &sections[i];
+        if s.signal > 0.0 {
+            sw += s.weight;
+            st += s.weight * dir.dot(&s.p);
+            sy += s.weight * s.signal.ln();
+        }
+    }
+    if !(sw > 0.0) {
+        return 0.0;
+    }
+    let (tm, ym) = (st / sw, sy / sw);
+    let (mut stt, mut sty) = (0.0, 0.0);
+    for &i in kept {
+        let s = &sections[i];
+        if s.signal > 0.0 {
+            let dt = dir.dot(&s.p) - tm;
+            stt += s.weight * dt * dt;
+            sty += s.weight * dt * (s.signal.ln() - ym);
+        }
+    }
+    let kappa = if stt > 0.0 { sty / stt } else { 0.0 };
+    let b = kappa.abs() * width * width * (dir.x * dir.y).abs();
+    if b.is_finite() { b } else { 0.0 }
+}
+
 fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return 0.0;
@@ -380,8 +471,31 @@ struct Fit {
     normal: Vector2<f64>,
     d: f64,
     covariance: Matrix2<f64>,
+    correlation_factor: f64,
     kept: Vec<usize>,
     rms: f64,
+}
+
+/// Batch-means estimate of the integrated autocorrelation time of residuals `u` (whitened, in
+/// their order along the line) whose independent-sample variance is `s2` (see the module doc).
+/// The fit has taken two parameters out of the residuals, so the sum of the squared batch
+/// statistics is divided by the number of batches less two. At least 1.
+fn correlation_factor(u: &[f64], s2: f64) -> f64 {
+    let n = u.len();
+    let b = (n as f64).sqrt().floor().max(1.0) as usize;
+    let batches = n / b;
+    if batches < 4 || !(s2 > 0.0) {
+        return 1.0;
+    }
+    // Batches centred on the run of residuals: the n − b·batches left over are split between
+    // the two ends.
+    let skip = (n - b * batches) / 2;
+    let sum: f64 = u[skip..skip + b * batches]
+        .chunks_exact(b)
+        .map(|c| c.iter().sum::<f64>().powi(2) / (b as f64 * s2))
+        .sum();
+    let tau = sum / (batches - 2) as f64;
+    if tau.is_finite() { tau.max(1.0) } else { 1.0 }
 }
 
 impl Fit {
@@ -442,6 +556,13 @@ fn robust_fit(sections: &[Section], params: &RidgeParams) -> Option<Fit> {
             return fit;
         }
         let s2 = rss / (m as f64 - 2.0).max(1.0);
+        // Whitened residuals of the kept sections in their order along the line (sections are
+        // made walking the line's major axis, so their index order is the along-line order).
+        let u: Vec<f64> = kept
+            .iter()
+            .map(|&i| weights[i].sqrt() * residuals[i])
+            .collect();
+        let tau = correlation_factor(&u, s2);
         let cov0 = jtj.try_inverse()? * s2;
         // Move d from the centroid to the origin: d = d0 + n(φ)·c, ∂d/∂φ = n'·c.
         let tr = Matrix2::new(1.0, 0.0, nprime.dot(&c), 1.0);
@@ -461,6 +582,7 @@ fn robust_fit(sections: &[Section], params: &RidgeParams) -> Option<Fit> {
             normal,
             d,
             covariance,
+            correlation_factor: tau,
             kept,
             rms,
         });
@@ -537,6 +659,94 @@ mod tests {
         assert!(
             tc > ta.min(tb) && tc < ta.max(tb),
             "{tc} outside {ta}..{tb}"
+        );
+    }
+
+    /// A graded ridge seen in oblique sections: the fitted line sits off the beam's axis by the
+    /// predicted `κ w² sin θ cos θ`, and the uncertainty of `d` covers that offset.
+    #[test]
+    fn a_brightness_gradient_offsets_the_line_as_predicted() {
+        let (w, h) = (500u32, 400u32);
+        // Line at 30° to the x axis through the image centre, σ = 3 px across, brightness
+        // e^{κ s} along it.
+        let theta: f64 = 30f64.to_radians();
+        let dir = Vector2::new(theta.cos(), theta.sin());
+        let n = Vector2::new(-dir.y, dir.x);
+        let centre = Vector2::new(250.0, 200.0);
+        let (sigma, kappa) = (3.0, 0.006);
+        let mut img = RgbImage::new(w, h);
+        for y in 0..h {
+            for x in 0..w {
+                let p = Vector2::new(f64::from(x), f64::from(y)) - centre;
+                let (s, q) = (dir.dot(&p), n.dot(&p));
+                let v = 10.0 + 70.0 * (kappa * s).exp() * (-0.5 * q * q / (sigma * sigma)).exp();
+                let v = v.round().min(255.0) as u8;
+                img.put_pixel(x, y, image::Rgb([v, v, v]));
+            }
+        }
+        let coarse = CoarseLine {
+            point: [centre.x + n.x, centre.y + n.y],
+            dir: [dir.x, dir.y],
+            t0: -190.0,
+            t1: 190.0,
+            votes: 50,
+        };
+        let m = Matched::new([1.0, 1.0, 1.0], false, 1.0);
+        let line = refine(&img, &m, 1.0, &coarse, &[], 4.0, &RidgeParams::default()).unwrap();
+        let offset = line.distance(centre);
+        // Width in the (vertical) section: σ / cos θ; predicted offset κ w² sin θ cos θ.
+        let predicted = kappa * (sigma / theta.cos()).powi(2) * theta.sin() * theta.cos();
+        eprintln!(
+            "offset {offset:.4} px, predicted {predicted:.4} px, estimated {:.4} px",
+            line.gradient_bias_px
+        );
+        assert!(
+            (line.gradient_bias_px - predicted).abs() < 0.2 * predicted,
+            "estimated bias {} px, predicted {predicted} px",
+            line.gradient_bias_px
+        );
+        assert!(
+            (offset.abs() - predicted).abs() < 0.3 * predicted,
+            "line off the axis by {offset} px, predicted {predicted} px"
+        );
+        // The offset is within two sigma of the line's uncertainty at the centre (and well
+        // outside that of its section covariance).
+        let g = nalgebra::RowVector2::new(-line.along(centre), 1.0);
+        let sigma_u = (g * line.uncertainty * g.transpose())[(0, 0)].sqrt();
+        let sigma_c = (g * line.covariance * g.transpose())[(0, 0)].sqrt();
+        assert!(
+            offset.abs() < 2.0 * sigma_u && offset.abs() > 3.0 * sigma_c,
+            "offset {offset} px, σ {sigma_u} px (sections alone {sigma_c} px)"
+        );
+    }
+
+    /// Batch means: about 1 for independent residuals, `(1 + ρ)/(1 − ρ)` for AR(1) ones.
+    #[test]
+    fn correlation_factor_of_white_and_correlated_residuals() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut gauss = || {
+            // Box–Muller.
+            let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random::<f64>());
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        };
+        let n = 40_000;
+        let white: Vec<f64> = (0..n).map(|_| gauss()).collect();
+        let tau = correlation_factor(&white, 1.0);
+        assert!(tau < 1.3, "white: {tau}");
+        let rho: f64 = 0.8;
+        let mut x = 0.0;
+        let ar: Vec<f64> = (0..n)
+            .map(|_| {
+                x = rho * x + (1.0 - rho * rho).sqrt() * gauss();
+                x
+            })
+            .collect();
+        let expected = (1.0 + rho) / (1.0 - rho);
+        let tau = correlation_factor(&ar, 1.0);
+        assert!(
+            (tau - expected).abs() < 0.25 * expected,
+            "AR(1): {tau}, expected {expected}"
         );
     }
 }
