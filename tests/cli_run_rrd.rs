@@ -64,9 +64,10 @@ fn docking_run_records_a_readable_rrd() {
         rec.entities
             .contains(&format!("{image}/overlay/detected_lines"))
     );
-    // Camera frames: t = 0, then one per 0.1 s (the world's 10 Hz) up to the simulated time.
+    // Camera frames: t = 0, then one per 0.1 s (the world's 10 Hz) before the simulated time
+    // (the run ends on the step that reaches it, before a frame due at that instant).
     let simulated = summary["simulated_s"].as_f64().unwrap();
-    let expected = (simulated * 10.0 + 1e-9).floor() as usize + 1;
+    let expected = (simulated * 10.0 - 1e-6).ceil() as usize;
     assert_eq!(rec.timed_rows.get(&image), Some(&expected), "{image}");
     assert_eq!(
         summary["vehicles"][0]["frames"].as_u64(),
