@@ -392,6 +392,13 @@ struct Estimate {
     cov: Covariance12,
 }
 
+impl Estimate {
+    /// √trace of the position covariance, m.
+    fn position_sigma(&self) -> f64 {
+        self.cov.fixed_view::<3, 3>(0, 0).trace().max(0.0).sqrt()
+    }
+}
+
 /// Track bookkeeping, rolled back and replayed with the estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Book {
@@ -631,7 +638,6 @@ impl RelativePoseFilter {
         let state = s.book.state?;
         let own = s.own?;
         let cov = est.cov;
-        let pp = cov.fixed_view::<3, 3>(0, 0);
         Some(TrackOutput {
             target: self.target,
             t: s.t,
@@ -643,7 +649,7 @@ impl RelativePoseFilter {
             nav_from_target: est.q,
             angular_velocity: est.w,
             covariance: cov,
-            position_sigma: pp.trace().max(0.0).sqrt(),
+            position_sigma: est.position_sigma(),
             staleness: (s.t - s.book.last_accepted_stamp).max(0.0),
             consecutive_rejections: s.book.consecutive_rejected,
         })
@@ -738,31 +744,22 @@ fn apply(
                     }
                 }
                 // A track lost by staleness alone is resumed by a measurement its prediction
-                // still explains (the target was hidden and carried on as predicted).
-                Some(est) if resumable(params, est) => {
-                    let mut resumed = est.clone();
-                    predict(params, &mut resumed, &own, m.stamp);
-                    let (nis, k, y, ok) = innovation(&resumed, &z_p, &z_q, &r);
-                    if ok && nis <= params.gate_chi2 {
-                        correct(&mut resumed, &k, &y, &r);
-                        *est = resumed;
-                        let b = &mut snap.book;
-                        b.consecutive_accepted = params.confirm_count.max(1) - 1;
-                        accept(params, b, m.stamp);
-                        confirm(b);
+                // still explains (the target was hidden and carried on as predicted); any other
+                // measurement without a live track starts one.
+                lost => {
+                    let resumed =
+                        lost.and_then(|est| resume(params, est, &own, m.stamp, &z_p, &z_q, &r));
+                    if let Some((est, nis)) = resumed {
+                        snap.est = Some(est);
+                        accept(params, &mut snap.book, m.stamp);
+                        confirm(&mut snap.book);
                         MeasurementOutcome::Accepted { nis }
                     } else {
-                        *est = initial_estimate(params, &own, m.stamp, &z_p, &z_q, &r);
+                        snap.est = Some(initial_estimate(params, &own, m.stamp, &z_p, &z_q, &r));
                         snap.book.n_initialized += 1;
                         start_track(&mut snap.book, m.stamp);
                         MeasurementOutcome::Initialized
                     }
-                }
-                _ => {
-                    snap.est = Some(initial_estimate(params, &own, m.stamp, &z_p, &z_q, &r));
-                    snap.book.n_initialized += 1;
-                    start_track(&mut snap.book, m.stamp);
-                    MeasurementOutcome::Initialized
                 }
             };
             // A single measurement may already confirm (confirm_count = 1).
@@ -776,9 +773,28 @@ fn apply(
     }
 }
 
-/// Is a lost estimate still good enough to be resumed by a gated measurement?
-fn resumable(params: &FilterParams, est: &Estimate) -> bool {
-    est.cov.fixed_view::<3, 3>(0, 0).trace().max(0.0).sqrt() <= params.max_position_sigma
+/// A lost estimate predicted to `stamp` and corrected by the measurement, with its NIS, when
+/// the estimate is still within `max_position_sigma` and the measurement passes the gate.
+fn resume(
+    params: &FilterParams,
+    est: &Estimate,
+    own: &OwnSample,
+    stamp: f64,
+    z_p: &Vector3<f64>,
+    z_q: &UnitQuaternion<f64>,
+    r: &Matrix6<f64>,
+) -> Option<(Estimate, f64)> {
+    if est.position_sigma() > params.max_position_sigma {
+        return None;
+    }
+    let mut resumed = est.clone();
+    predict(params, &mut resumed, own, stamp);
+    let (nis, k, y, ok) = innovation(&resumed, z_p, z_q, r);
+    if !(ok && nis <= params.gate_chi2) {
+        return None;
+    }
+    correct(&mut resumed, &k, &y, r);
+    Some((resumed, nis))
 }
 
 fn start_track(b: &mut Book, stamp: f64) {
@@ -814,7 +830,7 @@ fn check_lost(params: &FilterParams, snap: &mut Snapshot) {
         return;
     }
     let stale = snap.t - snap.book.last_accepted_stamp > params.lost_after_s;
-    let sigma = est.cov.fixed_view::<3, 3>(0, 0).trace().max(0.0).sqrt();
+    let sigma = est.position_sigma();
     if stale || sigma > params.max_position_sigma {
         snap.book.state = Some(TrackState::Lost);
         snap.book.ever_lost = true;
