@@ -195,7 +195,33 @@ impl PatternGeometry {
         }
         out
     }
+
+    /// Points that outline what a camera sees of the pattern, in its frame: the wing lights
+    /// (default tolerance), then each laser's outlet and the point of its beam at `reach` times
+    /// the farthest wing light's distance from the pattern origin (that distance at least
+    /// [`MIN_OUTLINE_DISTANCE_M`]). A region-of-interest readout bounds its window by their
+    /// projections.
+    #[must_use]
+    pub fn outline_points(&self, reach: f64) -> Vec<Point3<f64>> {
+        let wings = self.wing_lights(CrossingTolerance::default());
+        let length = wings
+            .iter()
+            .map(|w| w.point.coords.norm())
+            .fold(0.0, f64::max)
+            .max(MIN_OUTLINE_DISTANCE_M)
+            * reach;
+        let mut points: Vec<Point3<f64>> = wings.iter().map(|w| w.point).collect();
+        for l in &self.lasers {
+            points.push(l.origin);
+            points.push(l.origin + l.direction.into_inner() * length);
+        }
+        points
+    }
 }
+
+/// Smallest wing-light distance [`PatternGeometry::outline_points`] scales its beams by, m (a
+/// pattern whose beams barely cross, or do not, still shows some length of beam).
+pub const MIN_OUTLINE_DISTANCE_M: f64 = 0.2;
 
 #[cfg(test)]
 mod tests {

@@ -1062,21 +1062,8 @@ impl<'w> Sim<'w> {
             );
             let camera_from_pattern =
                 camera.body_from_camera.inverse() * body_from_target * lights.carrier_from_pattern;
-            let geometry = &lights.pattern.geometry;
-            let wings = geometry.wing_lights(shoal_math::pattern::CrossingTolerance::default());
-            let reach = wings
-                .iter()
-                .map(|wl| wl.point.coords.norm())
-                .fold(0.0, f64::max)
-                .max(0.2)
-                * ROI_BEAM_REACH;
-            let mut points: Vec<Point3<f64>> = wings.iter().map(|wl| wl.point).collect();
-            for l in &geometry.lasers {
-                points.push(l.origin);
-                points.push(l.origin + l.direction.into_inner() * reach);
-            }
             let mut z_min = f64::INFINITY;
-            for p in points {
+            for p in lights.pattern.geometry.outline_points(ROI_BEAM_REACH) {
                 let q = camera_from_pattern * p;
                 if q.z < ROI_NEAR_M {
                     return None;

@@ -25,12 +25,24 @@
     clippy::uninlined_format_args
 )]
 
-use nalgebra::{Matrix2, Matrix3, Point2, Translation3, UnitQuaternion, Vector2, Vector3};
+mod precise_support;
+
+use nalgebra::{Matrix2, Matrix3, Translation3, UnitQuaternion, Vector2, Vector3};
+use precise_support::{PoseSpread, random_pose};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use shoal_math::{Camera, Intrinsics, Pose};
 use shoal_optics::{Hull, Pattern, RenderOptions, Roi, Scene, SensorParams, Water};
 use shoal_vision::{Estimate, Mode, Target, estimate};
+
+/// Poses like the closed loop's: yaw ±25°, pitch ±10°, roll ±8°, the origin in the middle 40 %
+/// of the view.
+const CLOSED_LOOP: PoseSpread = PoseSpread {
+    yaw_deg: 25.0,
+    pitch_deg: 10.0,
+    roll_deg: 8.0,
+    centre: (0.3, 0.7),
+};
 
 struct Case {
     camera: Camera,
@@ -49,19 +61,6 @@ fn nose_camera() -> Camera {
     Camera::pinhole(Intrinsics::centred(1920, 1080, 1400.0)).unwrap()
 }
 
-fn random_pose(rng: &mut Xoshiro256PlusPlus, camera: &Camera, range: f64) -> Pose {
-    let yaw = rng.random_range(-25.0f64..25.0).to_radians();
-    let pitch = rng.random_range(-10.0f64..10.0).to_radians();
-    let roll = rng.random_range(-8.0f64..8.0).to_radians();
-    let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw)
-        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch)
-        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
-    let u = rng.random_range(0.3..0.7) * f64::from(camera.width());
-    let v = rng.random_range(0.3..0.7) * f64::from(camera.height());
-    let ray = camera.backproject(Point2::new(u, v)).unwrap();
-    Pose::from_parts(Translation3::from(ray.into_inner() * range), q)
-}
-
 /// A REMUS 100 hull behind lights at its tail: the lights sit 0.646 m behind the hull's middle
 /// (formation worlds: lights at body x = −0.70 m, hull centre at −0.054 m); the hull's axis is the
 /// pattern's z.
@@ -78,19 +77,7 @@ fn hull_behind(camera_from_pattern: &Pose) -> (Hull, Pose) {
 /// position, 48 px and a quarter of the window's size; the full frame when it would cover more
 /// than 60 % of it.
 fn readout_roi(camera: &Camera, pattern: &Pattern, predicted: &Pose, sigma_m: f64) -> Option<Roi> {
-    let geometry = &pattern.geometry;
-    let wings = geometry.wing_lights(shoal_math::pattern::CrossingTolerance::default());
-    let reach = wings
-        .iter()
-        .map(|w| w.point.coords.norm())
-        .fold(0.0, f64::max)
-        .max(0.2)
-        * 1.5;
-    let mut points: Vec<nalgebra::Point3<f64>> = wings.iter().map(|w| w.point).collect();
-    for l in &geometry.lasers {
-        points.push(l.origin);
-        points.push(l.origin + l.direction.into_inner() * reach);
-    }
+    let points = pattern.geometry.outline_points(1.5);
     let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
     let mut z_min = f64::MAX;
     for p in points {
@@ -134,7 +121,7 @@ fn cases(n: usize, seed: u64) -> Vec<Case> {
                 (3.0, 12.0)
             };
             let range = (lo.ln() + rng.random::<f64>() * (hi / lo).ln()).exp();
-            let truth = random_pose(&mut rng, &camera, range);
+            let truth = random_pose(&mut rng, &camera, range, &CLOSED_LOOP);
             let side = if docking { 0.72 } else { 0.110 };
             let pattern = Pattern::paper(side, 30f64.to_radians()).unwrap();
             let mut hulls = Vec::new();
