@@ -15,12 +15,23 @@
 
 mod precise_support;
 
-use nalgebra::{Translation3, UnitQuaternion, Vector3};
-use precise_support::{Lights, Scene, errors, paper_camera, paper_lights, render};
+use nalgebra::{Translation3, UnitQuaternion};
+use precise_support::{
+    Lights, PoseSpread, Scene, errors, paper_camera, paper_lights, random_pose, render,
+};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use shoal_math::{Camera, Intrinsics, Pose};
 use shoal_vision::{Mode, Target, estimate};
+
+/// Poses of these frames: yaw ±60°, pitch ±15°, roll ±10°, the origin anywhere in the middle
+/// 60 % of the view.
+const WIDE: PoseSpread = PoseSpread {
+    yaw_deg: 60.0,
+    pitch_deg: 15.0,
+    roll_deg: 10.0,
+    centre: (0.2, 0.8),
+};
 
 pub struct Case {
     pub scene: Scene,
@@ -29,19 +40,6 @@ pub struct Case {
 
 fn wide_camera() -> Camera {
     Camera::pinhole(Intrinsics::centred(1280, 720, 1400.0)).unwrap()
-}
-
-fn random_pose(rng: &mut Xoshiro256PlusPlus, camera: &Camera, range: f64) -> Pose {
-    let yaw = rng.random_range(-60.0f64..60.0).to_radians();
-    let pitch = rng.random_range(-15.0f64..15.0).to_radians();
-    let roll = rng.random_range(-10.0f64..10.0).to_radians();
-    let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw)
-        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch)
-        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
-    let u = rng.random_range(0.2..0.8) * f64::from(camera.width());
-    let v = rng.random_range(0.2..0.8) * f64::from(camera.height());
-    let ray = camera.backproject(nalgebra::Point2::new(u, v)).unwrap();
-    Pose::from_parts(Translation3::from(ray.into_inner() * range), q)
 }
 
 pub fn cases(n: usize, seed: u64) -> Vec<Case> {
@@ -55,11 +53,11 @@ pub fn cases(n: usize, seed: u64) -> Vec<Case> {
             };
             let c = [0.15, 0.4, 1.0][(i / 2) % 3];
             let range = (2f64.ln() + rng.random::<f64>() * (10f64).ln()).exp();
-            let pose = random_pose(&mut rng, &camera, range);
+            let pose = random_pose(&mut rng, &camera, range, &WIDE);
             let target = paper_lights(30.0, pose, 450.0);
             let distractor = ((i / 6) % 2 == 1).then(|| {
                 let r2 = rng.random_range(2.0..20.0);
-                let p2 = random_pose(&mut rng, &camera, r2);
+                let p2 = random_pose(&mut rng, &camera, r2, &WIDE);
                 Lights {
                     wavelength_nm: if i % 4 < 2 { 520.0 } else { 638.0 },
                     ..paper_lights(30.0, p2, 520.0)

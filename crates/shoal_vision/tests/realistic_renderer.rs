@@ -18,12 +18,24 @@
     clippy::uninlined_format_args
 )]
 
-use nalgebra::{Point2, Translation3, UnitQuaternion, Vector2, Vector3};
+mod precise_support;
+
+use nalgebra::{Translation3, UnitQuaternion, Vector2, Vector3};
+use precise_support::{PoseSpread, random_pose};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use shoal_math::{Camera, Intrinsics, Pose};
 use shoal_optics::{Hull, Pattern, Scene, SensorParams, Water};
 use shoal_vision::{Mode, Target, estimate};
+
+/// Poses of these frames: yaw ±60°, pitch ±15°, roll ±10°, the origin anywhere in the middle
+/// 60 % of the view.
+const WIDE: PoseSpread = PoseSpread {
+    yaw_deg: 60.0,
+    pitch_deg: 15.0,
+    roll_deg: 10.0,
+    centre: (0.2, 0.8),
+};
 
 struct Case {
     camera: Camera,
@@ -31,19 +43,6 @@ struct Case {
     sensor: SensorParams,
     truth: Pose,
     seed: u64,
-}
-
-fn random_pose(rng: &mut Xoshiro256PlusPlus, camera: &Camera, range: f64) -> Pose {
-    let yaw = rng.random_range(-60.0f64..60.0).to_radians();
-    let pitch = rng.random_range(-15.0f64..15.0).to_radians();
-    let roll = rng.random_range(-10.0f64..10.0).to_radians();
-    let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw)
-        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch)
-        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
-    let u = rng.random_range(0.2..0.8) * f64::from(camera.width());
-    let v = rng.random_range(0.2..0.8) * f64::from(camera.height());
-    let ray = camera.backproject(Point2::new(u, v)).unwrap();
-    Pose::from_parts(Translation3::from(ray.into_inner() * range), q)
 }
 
 fn cases(n: usize, seed: u64) -> Vec<Case> {
@@ -63,11 +62,11 @@ fn cases(n: usize, seed: u64) -> Vec<Case> {
             };
             let c = [0.15, 0.4, 1.0][(i / 2) % 3];
             let range = (2f64.ln() + rng.random::<f64>() * 10f64.ln()).exp();
-            let truth = random_pose(&mut rng, &camera, range);
+            let truth = random_pose(&mut rng, &camera, range, &WIDE);
             let mut patterns = vec![(pattern(450.0), truth)];
             if (i / 6) % 2 == 1 {
                 let r2 = rng.random_range(2.0..20.0);
-                let p2 = random_pose(&mut rng, &camera, r2);
+                let p2 = random_pose(&mut rng, &camera, r2, &WIDE);
                 patterns.push((pattern(if i % 4 < 2 { 520.0 } else { 638.0 }), p2));
             }
             let mut hulls = Vec::new();

@@ -10,7 +10,7 @@
 #![allow(dead_code, clippy::unwrap_used)]
 
 use image::RgbImage;
-use nalgebra::{Point3, Vector2, Vector3};
+use nalgebra::{Point2, Point3, Translation3, UnitQuaternion, Vector2, Vector3};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use shoal_math::pattern::PatternGeometry;
@@ -345,4 +345,41 @@ pub fn errors(est: &Pose, truth: &Pose) -> (f64, f64) {
         shoal_math::pose::relative_translation_error(est, truth),
         est.rotation.angle_to(&truth.rotation),
     )
+}
+
+/// How far [`random_pose`] spreads a pattern's pose: attitude half-ranges about the camera's
+/// axes (yaw about y, then pitch about x, then roll about z), degrees, and where its origin may
+/// project, as a range of fractions of the image's width and height.
+#[derive(Debug, Clone, Copy)]
+pub struct PoseSpread {
+    pub yaw_deg: f64,
+    pub pitch_deg: f64,
+    pub roll_deg: f64,
+    pub centre: (f64, f64),
+}
+
+/// A pattern pose `range` metres out along a random ray of `camera`, drawn from `spread`.
+pub fn random_pose(
+    rng: &mut Xoshiro256PlusPlus,
+    camera: &Camera,
+    range: f64,
+    spread: &PoseSpread,
+) -> Pose {
+    let yaw = rng
+        .random_range(-spread.yaw_deg..spread.yaw_deg)
+        .to_radians();
+    let pitch = rng
+        .random_range(-spread.pitch_deg..spread.pitch_deg)
+        .to_radians();
+    let roll = rng
+        .random_range(-spread.roll_deg..spread.roll_deg)
+        .to_radians();
+    let q = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), yaw)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), pitch)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
+    let (lo, hi) = spread.centre;
+    let u = rng.random_range(lo..hi) * f64::from(camera.width());
+    let v = rng.random_range(lo..hi) * f64::from(camera.height());
+    let ray = camera.backproject(Point2::new(u, v)).unwrap();
+    Pose::from_parts(Translation3::from(ray.into_inner() * range), q)
 }
