@@ -46,12 +46,11 @@ fn short_world(dir: &Path, extra: &str) -> PathBuf {
             "position = [-4.7125, 0.2, 20.0]".into(),
         ),
         ("yaw_deg = -20.0", "yaw_deg = -3.0".into()),
-        ("width = 1920", "width = 960".into()),
-        ("height = 1080", "height = 540".into()),
-        ("fx = 1400.0", "fx = 700.0".into()),
-        ("fy = 1400.0", "fy = 700.0".into()),
-        ("cx = 960.0", "cx = 480.0".into()),
-        ("cy = 540.0", "cy = 270.0".into()),
+        (
+            "camera = { fx = 1400.0, fy = 1400.0 }",
+            "camera = { width = 960, height = 540, fx = 700.0, fy = 700.0, cx = 480.0, cy = 270.0 }"
+                .into(),
+        ),
     ] {
         t = replace(&t, from, &to);
     }

@@ -174,6 +174,7 @@ pub fn run_with(
         "entry_heading_error_deg": first_docking.map(|v| v["entry_heading_error_deg"].clone()),
         "estimator_availability": first_docking.map(|v| v["estimator_availability"].clone()),
         "metrics": verdict.metrics,
+        "goals": verdict.goals,
         "wall_time_s": wall,
         "real_time_factor": rtf,
         "time_s": {

@@ -1,8 +1,7 @@
 //! Guidance, relative-pose filtering, formation and docking controllers for shoal's AUVs.
 //!
 //! Pure math, no I/O: time is always a parameter (`t`, `dt`), units are SI, angles radians,
-//! frames as in `design.md` (world / navigation frame NED, body forward-right-down, camera as
-//! OpenCV). Controllers never see ground truth: they act on the vehicle's own onboard navigation
+//! frames: world / navigation frame NED, body forward-right-down (Fossen 2011), camera as OpenCV. Controllers never see ground truth: they act on the vehicle's own onboard navigation
 //! ([`Navigation`]: depth sensor, compass/AHRS, DVL, gyros) and on the filtered relative estimate
 //! of the vehicle or station they watch ([`TrackOutput`] from [`RelativePoseFilter`], fed with
 //! the VIOVG estimator's `camera_from_pattern`, the paper's Eq. 1).

@@ -274,7 +274,7 @@ mod tests {
 
     #[test]
     fn design_example_direction_is_the_paper_l1() {
-        // design.md's frame-file example: origin (−0.055, −0.055), direction (−0.966, 0.259).
+        // docs/frame-file.md's example: origin (−0.055, −0.055), direction (−0.966, 0.259).
         let p = PatternGeometry::paper(0.110, 30f64.to_radians()).unwrap();
         let d = p.lasers[0].direction;
         assert_relative_eq!(d.x, -0.966, epsilon = 1e-3);

@@ -1,7 +1,7 @@
 //! Rendering cost at 1920×1080 with noise, on one thread: the paper's 10 m face-on frame
 //! (examples/frames/paper_10m.toml) and the two-pattern frame with hulls
 //! (examples/frames/two_patterns.toml), built here in code with the same parameters.
-//! Target (issue 2): ≤ 20 ms per frame on one core.
+//! Target: ≤ 20 ms per frame on one core.
 #![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -10,7 +10,7 @@ use shoal_math::pose::pose_from_matrix;
 use shoal_math::{Camera, Intrinsics, Pose};
 use shoal_optics::laser::Pattern;
 use shoal_optics::water::{Veiling, Water};
-use shoal_optics::{Hull, Scene, SensorParams, render, render_radiance};
+use shoal_optics::{HullSilhouette, Scene, SensorParams, render, render_radiance};
 
 fn paper_camera() -> Camera {
     Camera::pinhole(Intrinsics::centred(1920, 1080, 5600.0)).unwrap()
@@ -52,8 +52,8 @@ fn two_patterns() -> Scene {
             (green, Pose::translation(0.45, 0.25, 8.0)),
         ],
         hulls: vec![
-            (Hull::remus100(), hull_at(-0.45, -0.25)),
-            (Hull::remus100(), hull_at(0.45, 0.25)),
+            (HullSilhouette::remus100(), hull_at(-0.45, -0.25)),
+            (HullSilhouette::remus100(), hull_at(0.45, 0.25)),
         ],
     }
 }

@@ -44,8 +44,14 @@ fn main() {
     };
     let mut with_hulls = two.clone();
     with_hulls.hulls = vec![
-        (shoal_optics::Hull::remus100(), hull_at(-0.45, -0.25)),
-        (shoal_optics::Hull::remus100(), hull_at(0.45, 0.25)),
+        (
+            shoal_optics::HullSilhouette::remus100(),
+            hull_at(-0.45, -0.25),
+        ),
+        (
+            shoal_optics::HullSilhouette::remus100(),
+            hull_at(0.45, 0.25),
+        ),
     ];
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)

@@ -18,7 +18,7 @@ pub enum HullError {
 
 /// An ellipsoidal hull in its own frame (x forward along the axis).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Hull {
+pub struct HullSilhouette {
     /// Half the length along x, m.
     pub semi_length_m: f64,
     /// Radius of the circular cross-section, m.
@@ -27,7 +27,7 @@ pub struct Hull {
     pub albedo: f64,
 }
 
-impl Hull {
+impl HullSilhouette {
     pub fn new(semi_length_m: f64, radius_m: f64, albedo: f64) -> Result<Self, HullError> {
         let h = Self {
             semi_length_m,
@@ -107,7 +107,7 @@ mod tests {
 
     #[test]
     fn ray_hits_the_nose_first() {
-        let h = Hull::remus100();
+        let h = HullSilhouette::remus100();
         let t = h
             .intersect(&Point3::new(-5.0, 0.0, 0.0), &Vector3::new(1.0, 0.0, 0.0))
             .unwrap();
@@ -120,6 +120,6 @@ mod tests {
             h.intersect(&Point3::new(0.0, 0.0, -2.0), &Vector3::new(0.0, 0.0, -1.0))
                 .is_none()
         );
-        assert!(Hull::new(1.0, 0.0, 0.3).is_err());
+        assert!(HullSilhouette::new(1.0, 0.0, 0.3).is_err());
     }
 }

@@ -8,10 +8,11 @@ pub mod hull;
 pub mod laser;
 pub mod paper_style;
 pub mod render;
+pub mod rows;
 pub mod sensor;
 pub mod water;
 
-pub use hull::{Hull, HullError};
+pub use hull::{HullError, HullSilhouette};
 pub use laser::{Laser, LaserError, LaserRadiometry, Pattern};
 pub use render::{
     RadianceImage, RenderOptions, Roi, Scene, render, render_radiance, render_radiance_roi,

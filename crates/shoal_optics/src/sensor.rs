@@ -19,7 +19,7 @@ use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
 use rayon::prelude::*;
 use shoal_math::{Camera, SpectralResponse};
 
-use crate::render::{Roi, Row};
+use crate::rows::{Roi, Row};
 
 /// Errors in sensor parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,4 +1,4 @@
-//! Physical invariants of the renderer (issue 2, "How we will know it works"). Images are small
+//! Physical invariants of the renderer. Images are small
 //! where the property does not need 1080p, to keep the dev-profile suite fast.
 #![allow(clippy::unwrap_used, clippy::float_cmp)] // exact equality is what the ROI test checks
 
@@ -12,7 +12,9 @@ use shoal_optics::laser::{LaserRadiometry, Pattern};
 use shoal_optics::render::{RenderOptions, Roi};
 use shoal_optics::sensor::{Exposure, SensorParams, Vignetting};
 use shoal_optics::water::{Veiling, Water, henyey_greenstein};
-use shoal_optics::{Hull, Scene, render, render_radiance, render_radiance_roi, render_roi};
+use shoal_optics::{
+    HullSilhouette, Scene, render, render_radiance, render_radiance_roi, render_roi,
+};
 
 fn camera(w: u32, h: u32, f: f64) -> Camera {
     Camera::pinhole(Intrinsics::centred(w, h, f)).unwrap()
@@ -405,7 +407,7 @@ fn hull_occludes_beams_and_veiling_light() {
     let mut water = dark_water(0.15, 0.04, 0.92);
     water.veiling.radiance_w_m2_sr = 1e-4;
     let beam_far = single_beam(Point3::new(-2.0, 0.0, 8.0), Vector3::x(), collimated());
-    let hull = Hull::new(0.665, 0.0955, 0.3).unwrap();
+    let hull = HullSilhouette::new(0.665, 0.0955, 0.3).unwrap();
     let mut scene = scene_of(water, beam_far.clone());
     let clear = render_radiance(&scene, &cam, &bare_sensor());
     scene.hulls.push((hull, Pose::translation(0.0, 0.0, 4.0)));
@@ -618,7 +620,7 @@ fn random_scenes_render_finite() {
         let scene = Scene {
             water: Water::coastal(),
             patterns: vec![(Pattern::paper(0.11, 0.5).unwrap(), pose)],
-            hulls: vec![(Hull::remus100(), hull_pose)],
+            hulls: vec![(HullSilhouette::remus100(), hull_pose)],
         };
         let cam = &cams[i % 2];
         let img = render_radiance(&scene, cam, &SensorParams::default());
@@ -639,7 +641,7 @@ fn random_scenes_render_finite() {
             Pattern::paper(0.11, 0.5).unwrap(),
             Pose::translation(0.0, 0.0, 3.0),
         )],
-        hulls: vec![(Hull::remus100(), Pose::identity())],
+        hulls: vec![(HullSilhouette::remus100(), Pose::identity())],
     };
     let img = render_radiance(&inside, &cams[0], &bare_sensor());
     let first = img.total(0, 0);
@@ -657,7 +659,7 @@ fn hull_outline_is_blurred_and_roi_consistent() {
     let cam = camera(160, 120, 300.0);
     let mut water = dark_water(0.15, 0.04, 0.92);
     water.veiling.radiance_w_m2_sr = 1e-4;
-    let hull = Hull::new(0.665, 0.0955, 0.1).unwrap();
+    let hull = HullSilhouette::new(0.665, 0.0955, 0.1).unwrap();
     let scene = Scene {
         water,
         patterns: vec![],

@@ -1,5 +1,5 @@
-//! The closed loop's cost on `worlds/formation_line3.toml` (issue 5's speed target): three REMUS
-//! 100s, two 1920×1080 cameras at 10 Hz rendered and estimated, filters, controllers and physics
+//! The closed loop's cost on `worlds/formation_line3.toml` (target: real time or better): three
+//! REMUS 100s, two 1920×1080 cameras at 10 Hz rendered and estimated, filters, controllers and physics
 //! at 100 Hz. Measured: ten simulated seconds of formation keeping, from a state 5 s into the
 //! run (tracks established, so the cameras read out a window around the watched lights), with
 //! and without the region-of-interest readout. Real-time factor = 10 s / the time per iteration.

@@ -39,7 +39,7 @@ use shoal_world::world::World;
 use crate::recorder::{Recorder, RecorderError};
 use brain::{Brain, Watched};
 
-pub use build::{Built, build_dynamics};
+pub use build::{Built, build_dynamics, fin_geometry};
 pub use metrics::{DockingMetrics, FormationMetrics, LinkMetrics};
 pub use recording::{ExtraColumns, VehicleRow};
 

@@ -13,7 +13,7 @@ pub mod summary;
 
 pub use closed_loop::{
     DockingMetrics, ExtraColumns, FormationMetrics, LinkMetrics, Sim, SimError, Timing, VehicleRow,
-    build_dynamics,
+    build_dynamics, fin_geometry,
 };
 
 pub use recorder::{

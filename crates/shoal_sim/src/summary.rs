@@ -1,6 +1,6 @@
 //! The verdict of one closed-loop run: success against the world's goal, the reasons in words,
-//! and the headline figures by name. `shoal run` writes it to `summary.json` (design.md, "What a
-//! run writes"); `shoal batch` aggregates the named figures over many seeds.
+//! and the headline figures by name. `shoal run` writes it to `summary.json` (docs/summary-json.md);
+//! `shoal batch` aggregates the named figures over many seeds.
 //!
 //! Every figure is computed from truth, after the fact: the summary is a metric, never an input
 //! to a controller.
@@ -27,6 +27,11 @@ pub struct RunSummary {
     pub vehicles: Vec<serde_json::Value>,
     /// One line per vehicle for a terminal.
     pub lines: Vec<String>,
+    /// Each goal judged, by its key in the world's `[goal]` table (`captured` for the implicit
+    /// goal of every docking vehicle, `min_separation_m` for the separation every formation
+    /// keeps, `amplification` for the band `min_amplification` … `max_amplification`): whether every vehicle and link it applies to met it. A goal whose figure could
+    /// not be measured (the vehicle never reached the mouth, a link has no samples) is not met.
+    pub goals: BTreeMap<String, bool>,
 }
 
 impl RunSummary {
@@ -38,6 +43,17 @@ impl RunSummary {
             r.insert(0, format!("stopped: {e}"));
         }
         r.join("; ")
+    }
+
+    /// Book one judgement of goal `key`: met when `failure` is `None`, else the run fails with
+    /// that reason.
+    fn judge(&mut self, key: &str, failure: Option<String>) {
+        let met = self.goals.entry(key.to_string()).or_insert(true);
+        if let Some(msg) = failure {
+            *met = false;
+            self.success = false;
+            self.reasons.push(msg);
+        }
     }
 }
 
@@ -57,6 +73,7 @@ impl crate::Sim<'_> {
             metrics: BTreeMap::new(),
             vehicles: Vec::new(),
             lines: Vec::new(),
+            goals: BTreeMap::new(),
         };
         if docking.is_empty() && self.formation_metrics().is_empty() {
             s.success = false;
@@ -71,6 +88,7 @@ impl crate::Sim<'_> {
                 f64::from(m.detections_beyond_blind) / f64::from(m.frames_beyond_blind.max(1));
             let captured = m.outcome == shoal_dynamics::DockingOutcome::Captured;
             if captured {
+                s.judge("captured", None);
                 s.reasons.push(format!(
                     "{} captured in `{}` at {:.2} s",
                     m.vehicle,
@@ -78,19 +96,19 @@ impl crate::Sim<'_> {
                     m.captured_at.unwrap_or(simulated)
                 ));
             } else {
-                s.success = false;
-                s.reasons.push(format!(
-                    "{} not captured in `{}`: outcome {:?}, last phase {}",
-                    m.vehicle,
-                    m.station,
-                    m.outcome,
-                    m.phases.last().map_or("none", String::as_str)
-                ));
+                s.judge(
+                    "captured",
+                    Some(format!(
+                        "{} not captured in `{}`: outcome {:?}, last phase {}",
+                        m.vehicle,
+                        m.station,
+                        m.outcome,
+                        m.phases.last().map_or("none", String::as_str)
+                    )),
+                );
             }
-            let failures = docking_goal_failures(m, goal);
-            if !failures.is_empty() {
-                s.success = false;
-                s.reasons.extend(failures);
+            for (key, failure) in docking_goal_verdicts(m, goal) {
+                s.judge(key, failure.map(|f| format!("{}: {f}", m.vehicle)));
             }
             // Headline figures: the first docking vehicle under plain names, others prefixed.
             let prefix = if i == 0 {
@@ -207,78 +225,78 @@ impl crate::Sim<'_> {
                 if let Some(v) = reacq_max {
                     put_worst("reacquisition_max_s", v, false);
                 }
-                let fail = |s: &mut RunSummary, msg: String| {
-                    s.success = false;
-                    s.reasons.push(msg);
-                };
                 let who = format!("{} behind {}", f.vehicle, l.target);
-                if let Some(limit) = goal.and_then(|g| g.max_range_rms_m) {
-                    match rr {
-                        Some(v) if v <= limit => {}
-                        Some(v) => fail(
-                            s,
-                            format!("{who}: range RMS on straight legs {v:.3} m > {limit} m"),
-                        ),
-                        None => fail(
-                            s,
-                            format!("{who}: no straight-leg samples to judge the range RMS"),
-                        ),
+                let g = goal.cloned().unwrap_or_default();
+                // (goal key, limit, figure, what the figure is, unit, its precision).
+                let bearing_limit = g.max_bearing_rms_rad.map(f64::to_degrees);
+                for (key, limit, value, what, unit, digits) in [
+                    (
+                        "max_range_rms_m",
+                        g.max_range_rms_m,
+                        rr,
+                        "range RMS on straight legs",
+                        " m",
+                        3,
+                    ),
+                    (
+                        "max_bearing_rms_deg",
+                        bearing_limit,
+                        br,
+                        "bearing RMS on straight legs",
+                        "°",
+                        2,
+                    ),
+                    (
+                        "max_range_rms_turn_m",
+                        g.max_range_rms_turn_m,
+                        rt,
+                        "range RMS through turns",
+                        " m",
+                        3,
+                    ),
+                    (
+                        "max_step_slot_rms_m",
+                        g.max_step_slot_rms_m,
+                        slot,
+                        "RMS slot error after the lateral step",
+                        " m",
+                        3,
+                    ),
+                ] {
+                    if let Some(limit) = limit {
+                        s.judge(
+                            key,
+                            match value {
+                                Some(v) if v <= limit => None,
+                                Some(v) => Some(format!(
+                                    "{who}: {what} {v:.digits$}{unit} > {limit:.digits$}{unit}"
+                                )),
+                                None => Some(format!("{who}: no samples to judge the {what}")),
+                            },
+                        );
                     }
                 }
-                if let (Some(limit), Some(v)) = (goal.and_then(|g| g.max_bearing_rms_rad), br)
-                    && v > limit.to_degrees()
-                {
-                    fail(
-                        s,
-                        format!(
-                            "{who}: bearing RMS on straight legs {v:.2}° > {:.1}°",
-                            limit.to_degrees()
-                        ),
+                if let Some(limit) = g.max_track_loss_s {
+                    s.judge(
+                        "max_track_loss_s",
+                        (l.longest_gap_s > limit).then(|| {
+                            format!("{who}: no pose for {:.2} s > {limit} s", l.longest_gap_s)
+                        }),
                     );
                 }
-                if let (Some(limit), Some(v)) = (goal.and_then(|g| g.max_range_rms_turn_m), rt)
-                    && v > limit
-                {
-                    fail(
-                        s,
-                        format!("{who}: range RMS through turns {v:.3} m > {limit} m"),
+                if let Some(limit) = g.max_reacquisition_s {
+                    s.judge(
+                        "max_reacquisition_s",
+                        match reacq_max {
+                            Some(v) if v > limit && v.is_finite() => Some(format!(
+                                "{who}: re-acquired {v:.2} s after the occlusion ended > {limit} s"
+                            )),
+                            Some(v) if v > limit => Some(format!(
+                                "{who}: no pose after the occlusion ended, to the end of the run"
+                            )),
+                            _ => None,
+                        },
                     );
-                }
-                if let Some(limit) = goal.and_then(|g| g.max_step_slot_rms_m) {
-                    match slot {
-                        Some(v) if v <= limit => {}
-                        Some(v) => fail(
-                            s,
-                            format!(
-                                "{who}: slot error after the lateral step {v:.3} m RMS > {limit} m"
-                            ),
-                        ),
-                        None => fail(
-                            s,
-                            format!(
-                                "{who}: no samples after the lateral step to judge the slot error"
-                            ),
-                        ),
-                    }
-                }
-                if let Some(limit) = goal.and_then(|g| g.max_track_loss_s)
-                    && l.longest_gap_s > limit
-                {
-                    fail(
-                        s,
-                        format!("{who}: no pose for {:.2} s > {limit} s", l.longest_gap_s),
-                    );
-                }
-                if let (Some(limit), Some(v)) =
-                    (goal.and_then(|g| g.max_reacquisition_s), reacq_max)
-                    && v > limit
-                {
-                    let msg = if v.is_finite() {
-                        format!("{who}: re-acquired {v:.2} s after the occlusion ended > {limit} s")
-                    } else {
-                        format!("{who}: no pose after the occlusion ended, to the end of the run")
-                    };
-                    fail(s, msg);
                 }
                 links_json.push(serde_json::json!({
                     "target": l.target,
@@ -306,21 +324,38 @@ impl crate::Sim<'_> {
             if let Some(a) = f.amplification {
                 s.metrics.insert(format!("{}.amplification", f.vehicle), a);
                 put_worst("amplification_max", a, false);
-                if let Some(limit) = goal.and_then(|g| g.max_amplification)
-                    && a > limit
-                {
-                    s.success = false;
-                    s.reasons.push(format!(
-                        "{}: lateral-step amplification {a:.3} > {limit}",
-                        f.vehicle
-                    ));
-                }
-            } else if goal.and_then(|g| g.max_amplification).is_some() {
-                s.success = false;
-                s.reasons.push(format!(
-                    "{}: no lateral-step response measured (did the run reach the step?)",
-                    f.vehicle
-                ));
+            }
+            if let Some(limit) = goal.and_then(|g| g.min_amplification) {
+                s.judge(
+                    "amplification",
+                    match f.amplification {
+                        Some(a) if a >= limit => None,
+                        Some(a) => Some(format!(
+                            "{}: lateral-step amplification {a:.3} < {limit} (it did not follow the step)",
+                            f.vehicle
+                        )),
+                        None => Some(format!(
+                            "{}: no lateral-step response measured (did the run reach the step?)",
+                            f.vehicle
+                        )),
+                    },
+                );
+            }
+            if let Some(limit) = goal.and_then(|g| g.max_amplification) {
+                s.judge(
+                    "amplification",
+                    match f.amplification {
+                        Some(a) if a <= limit => None,
+                        Some(a) => Some(format!(
+                            "{}: lateral-step amplification {a:.3} > {limit}",
+                            f.vehicle
+                        )),
+                        None => Some(format!(
+                            "{}: no lateral-step response measured (did the run reach the step?)",
+                            f.vehicle
+                        )),
+                    },
+                );
             }
             s.metrics
                 .insert(format!("{}.safe_mode_s", f.vehicle), f.safe_mode_s);
@@ -372,12 +407,12 @@ impl crate::Sim<'_> {
             s.lines.push(format!(
                 "closest approach {d:.2} m between {a} and {b} at {t:.1} s (limit {limit:.2} m)"
             ));
-            if d < limit {
-                s.success = false;
-                s.reasons.push(format!(
-                    "{a} and {b} came within {d:.2} m at {t:.1} s (< {limit:.2} m)"
-                ));
-            }
+            s.judge(
+                "min_separation_m",
+                (d < limit).then(|| {
+                    format!("{a} and {b} came within {d:.2} m at {t:.1} s (< {limit:.2} m)")
+                }),
+            );
         }
         if s.reasons.is_empty() || s.success {
             s.reasons.push(format!(
@@ -388,36 +423,67 @@ impl crate::Sim<'_> {
     }
 }
 
-/// What a docking vehicle missed of the world's goal (empty: met): the lateral error and the
-/// entry heading error at the mouth, and the fastest rim strike.
-fn docking_goal_failures(
+/// Each docking goal of the world's `[goal]` that applies, by its key: `None` met, else why not.
+/// Figures measured at the mouth fail when the vehicle never reached it; a rim-strike limit (a
+/// gentle docking) is met by a captured vehicle that struck no faster, and failed by one that was
+/// not captured.
+fn docking_goal_verdicts(
     m: &crate::DockingMetrics,
     goal: Option<&shoal_world::world::Goal>,
-) -> Vec<String> {
+) -> Vec<(&'static str, Option<String>)> {
+    const NEVER: &str = "never reached the station's mouth";
     let mut out = Vec::new();
     let Some(goal) = goal else {
         return out;
     };
-    if let (Some(limit), Some(l)) = (goal.max_lateral_error_m, m.lateral_error_at_mouth_m)
-        && l > limit
-    {
-        out.push(format!("lateral error at the mouth {l:.3} m > {limit} m"));
-    }
-    if let (Some(limit), Some(h)) = (goal.max_heading_error_rad, m.entry_heading_error_rad)
-        && h > limit
-    {
-        out.push(format!(
-            "entry heading error {:.2}° > {:.1}°",
-            h.to_degrees(),
-            limit.to_degrees()
+    let captured = m.outcome == shoal_dynamics::DockingOutcome::Captured;
+    if let Some(limit) = goal.max_lateral_error_m {
+        out.push((
+            "max_lateral_error_m",
+            match m.lateral_error_at_mouth_m {
+                Some(l) if l <= limit => None,
+                Some(l) => Some(format!("lateral error at the mouth {l:.3} m > {limit} m")),
+                None => Some(format!("lateral error at the mouth not measured: {NEVER}")),
+            },
         ));
     }
-    if let (Some(limit), Some(v)) = (goal.max_rim_strike_speed_mps, m.rim_strike_speed_mps)
-        && v > limit
-    {
-        out.push(format!("rim strike at {v:.2} m/s > {limit} m/s"));
+    if let Some(limit) = goal.max_heading_error_rad {
+        out.push((
+            "max_heading_error_deg",
+            match m.entry_heading_error_rad {
+                Some(h) if h <= limit => None,
+                Some(h) => Some(format!(
+                    "entry heading error {:.2}° > {:.1}°",
+                    h.to_degrees(),
+                    limit.to_degrees()
+                )),
+                None => Some(format!("entry heading error not measured: {NEVER}")),
+            },
+        ));
+    }
+    if let Some(limit) = goal.max_rim_strike_speed_mps {
+        out.push((
+            "max_rim_strike_speed_mps",
+            match m.rim_strike_speed_mps {
+                Some(v) if v > limit => Some(format!("rim strike at {v:.2} m/s > {limit} m/s")),
+                _ if captured => None,
+                _ => Some("not captured: no docking to judge the rim strikes by".to_string()),
+            },
+        ));
     }
     out
+}
+
+/// The reasons of the goals `m` missed (for the tests).
+#[cfg(test)]
+fn docking_goal_failures(
+    m: &crate::DockingMetrics,
+    goal: Option<&shoal_world::world::Goal>,
+) -> Vec<String> {
+    docking_goal_verdicts(m, goal)
+        .into_iter()
+        .filter_map(|(_, f)| f)
+        .collect()
 }
 
 #[cfg(test)]

@@ -113,10 +113,12 @@ fn deterministic_at_any_thread_count() {
 #[test]
 fn lights_off_no_capture() {
     let world = docking_world(|t| {
-        t.replace("duration_s = 40.0", "duration_s = 15.0").replace(
-            "[docking_stations.lights]\n",
-            "[docking_stations.lights]\nenabled = false\n",
-        )
+        t.replace("duration_s = 40.0", "duration_s = 15.0")
+            .replacen(
+                "lights = { preset = \"paper\"",
+                "lights = { enabled = false, preset = \"paper\"",
+                1,
+            )
     });
     let (sim, rows, rec) = run(&world);
     let m = &sim.docking_metrics().unwrap()[0];

@@ -8,9 +8,9 @@
 use std::path::PathBuf;
 
 use nalgebra::Vector6;
-use shoal_control::{FinGeometry, TorpedoFins, TorpedoParams};
+use shoal_control::{TorpedoFins, TorpedoParams};
 use shoal_dynamics::DockingOutcome;
-use shoal_sim::{NullRecorder, Sim};
+use shoal_sim::{NullRecorder, Sim, fin_geometry};
 use shoal_world::SourceFile;
 use shoal_world::vehicle::load_vehicle;
 use shoal_world::world::{World, parse_world};
@@ -68,21 +68,7 @@ fn fin_channels_agree_with_the_fin_model() {
         if v.params.fins.is_empty() {
             continue;
         }
-        let geometry: Vec<FinGeometry<'_>> = v
-            .params
-            .fins
-            .iter()
-            .zip(&v.fin_names)
-            .map(|(f, (name, group))| FinGeometry {
-                name,
-                group: group.as_deref(),
-                position: f.position,
-                span_axis: f.span_axis,
-                area: f.area,
-                lift_slope: f.lift_slope,
-                max_deflection: f.max_deflection,
-            })
-            .collect();
+        let geometry = fin_geometry(&v);
         let fins = TorpedoFins::classify(&geometry, &autopilot).unwrap();
         assert_eq!(fins.rudder.len(), 2, "{}", path.display());
         assert_eq!(fins.elevator.len(), 2, "{}", path.display());

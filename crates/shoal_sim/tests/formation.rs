@@ -69,10 +69,10 @@ fn line_of_three_holds_the_chain_on_vision() {
 fn leader_lights_off_breaks_the_formation() {
     let w = world("formation_line3.toml", |t| {
         let t = short(25.0)(t);
-        // The leader's lights are the first [vehicles.lights] table in the file.
+        // The leader's lights are the first lights table in the file.
         t.replacen(
             "wavelength_nm = 450.0",
-            "wavelength_nm = 450.0\nenabled = false",
+            "wavelength_nm = 450.0, enabled = false",
             1,
         )
     });

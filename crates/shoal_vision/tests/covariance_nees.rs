@@ -32,7 +32,7 @@ use precise_support::{PoseSpread, random_pose};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use shoal_math::{Camera, Intrinsics, PixelWindow, Pose, WindowMargins};
-use shoal_optics::{Hull, Pattern, RenderOptions, Roi, Scene, SensorParams, Water};
+use shoal_optics::{HullSilhouette, Pattern, RenderOptions, Roi, Scene, SensorParams, Water};
 use shoal_vision::{Estimate, Mode, Target, estimate};
 
 /// Poses like the closed loop's: yaw ±25°, pitch ±10°, roll ±8°, the origin in the middle 40 %
@@ -64,12 +64,15 @@ fn nose_camera() -> Camera {
 /// A REMUS 100 hull behind lights at its tail: the lights sit 0.646 m behind the hull's middle
 /// (formation worlds: lights at body x = −0.70 m, hull centre at −0.054 m); the hull's axis is the
 /// pattern's z.
-fn hull_behind(camera_from_pattern: &Pose) -> (Hull, Pose) {
+fn hull_behind(camera_from_pattern: &Pose) -> (HullSilhouette, Pose) {
     let pattern_from_hull = Pose::from_parts(
         Translation3::new(0.0, 0.0, 0.646),
         UnitQuaternion::from_axis_angle(&Vector3::y_axis(), -std::f64::consts::FRAC_PI_2),
     );
-    (Hull::remus100(), camera_from_pattern * pattern_from_hull)
+    (
+        HullSilhouette::remus100(),
+        camera_from_pattern * pattern_from_hull,
+    )
 }
 
 /// The closed loop's readout window (`readout_roi` in shoal_sim): the wing lights and the beams

@@ -25,7 +25,7 @@ use precise_support::{PoseSpread, random_pose};
 use rand::rngs::Xoshiro256PlusPlus;
 use rand::{RngExt, SeedableRng};
 use shoal_math::{Camera, Intrinsics, Pose};
-use shoal_optics::{Hull, Pattern, Scene, SensorParams, Water};
+use shoal_optics::{HullSilhouette, Pattern, Scene, SensorParams, Water};
 use shoal_vision::{Mode, Target, estimate};
 
 /// Poses of these frames: yaw ±60°, pitch ±15°, roll ±10°, the origin anywhere in the middle
@@ -79,7 +79,7 @@ fn cases(n: usize, seed: u64) -> Vec<Case> {
                         -std::f64::consts::FRAC_PI_2,
                     ),
                 );
-                hulls.push((Hull::remus100(), truth * pattern_from_hull));
+                hulls.push((HullSilhouette::remus100(), truth * pattern_from_hull));
             }
             let water =
                 Water::new(c, c * shoal_optics::water::DEFAULT_SCATTERING_ALBEDO, 450.0).unwrap();

@@ -219,10 +219,13 @@ mod tests {
     fn serde_errors_are_located() {
         #[derive(Debug, serde::Deserialize)]
         #[serde(deny_unknown_fields)]
-        #[allow(dead_code)]
         struct T {
             a: f64,
         }
+        let t: T = SourceFile::from_text("x.toml", "a = 1.5\n")
+            .parse()
+            .unwrap();
+        assert!((t.a - 1.5).abs() < 1e-15);
         let src = SourceFile::from_text("x.toml", "a = 1.0\nb = 2\n");
         let err = src.parse::<T>().unwrap_err().to_string();
         assert!(err.starts_with("x.toml:2: `b`: unknown field `b`"), "{err}");

@@ -1,4 +1,4 @@
-//! The frame file (design.md, "Contract: the frame file and two commands"): one camera, one
+//! The frame file (the input of `shoal render` and `shoal estimate`): one camera, one
 //! light pattern and, for rendering, the water, the sensor and the pose `camera_from_pattern`.
 //!
 //! ```toml
@@ -24,8 +24,12 @@ use shoal_math::{Camera, Distortion, Intrinsics, PatternGeometry, Pose};
 use shoal_optics::laser::{LaserRadiometry, Pattern};
 use shoal_optics::sensor::{Exposure, SensorParams, Vignetting};
 use shoal_optics::water::{DEFAULT_PHASE_G, DEFAULT_SCATTERING_ALBEDO, Veiling, Water};
-use shoal_optics::{Hull, Scene};
+use shoal_optics::{HullSilhouette, Scene};
 
+use crate::bounds::{
+    self, MAX_DEFOCUS_SIGMA_PX, MAX_DIVERGENCE_MRAD, MAX_FRAME_OBJECTS, MAX_LASER_POWER_W,
+    MAX_LASERS,
+};
 use crate::diag::{SchemaError, SourceFile, finite};
 
 /// The sensor table: parameters and the noise seed.
@@ -46,7 +50,7 @@ pub struct OtherPattern {
 /// A hull in the frame (`[[hulls]]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameHull {
-    pub hull: Hull,
+    pub hull: HullSilhouette,
     pub camera_from_hull: Pose,
 }
 
@@ -229,6 +233,20 @@ pub fn parse_frame(src: &SourceFile) -> Result<Frame, SchemaError> {
         .as_ref()
         .map(|p| parse_pose(src, &["pose"], p))
         .transpose()?;
+    bounds::count_at_most(
+        src,
+        &["others"],
+        raw.others.len(),
+        MAX_FRAME_OBJECTS,
+        "[[others]] patterns",
+    )?;
+    bounds::count_at_most(
+        src,
+        &["hulls"],
+        raw.hulls.len(),
+        MAX_FRAME_OBJECTS,
+        "[[hulls]]",
+    )?;
     let mut others = Vec::with_capacity(raw.others.len());
     for (i, o) in raw.others.iter().enumerate() {
         let idx = i.to_string();
@@ -288,13 +306,9 @@ fn wavelength(src: &SourceFile, path: &[&str], value: f64) -> Result<f64, Schema
 
 fn camera(src: &SourceFile, c: &RawCamera) -> Result<Camera, SchemaError> {
     for (key, v) in [("width", c.width), ("height", c.height)] {
-        if v == 0 {
-            return Err(src.error_at(
-                &["camera", key],
-                "image size is zero; give width and height ≥ 1 pixel",
-            ));
-        }
+        bounds::image_side(src, &["camera", key], v)?;
     }
+    bounds::image_area(src, &["camera"], c.width, c.height)?;
     positive(src, &["camera", "fx"], c.fx)?;
     positive(src, &["camera", "fy"], c.fy)?;
     finite(src, &["camera", "cx"], c.cx)?;
@@ -343,6 +357,15 @@ fn parse_pattern(src: &SourceFile, at: &[&str], p: &RawPattern) -> Result<Patter
             ),
         ));
     }
+    if p.lasers.len() > MAX_LASERS {
+        return Err(err(
+            &["lasers"],
+            format!(
+                "{} lasers given; at most {MAX_LASERS} are allowed, remove some",
+                p.lasers.len()
+            ),
+        ));
+    }
     let mut rays = Vec::with_capacity(p.lasers.len());
     let mut radiometry = Vec::with_capacity(p.lasers.len());
     let defaults = LaserRadiometry::default();
@@ -377,6 +400,14 @@ fn parse_pattern(src: &SourceFile, at: &[&str], p: &RawPattern) -> Result<Patter
                     format!("{v} W is negative; give a power ≥ 0"),
                 ));
             }
+            if v > MAX_LASER_POWER_W {
+                return Err(err(
+                    &["lasers", &idx, "power_w"],
+                    format!(
+                        "{v} W is above the limit of {MAX_LASER_POWER_W} W; give a smaller power"
+                    ),
+                ));
+            }
             r.power_w = v;
         }
         if let Some(v) = l.divergence_mrad {
@@ -387,14 +418,24 @@ fn parse_pattern(src: &SourceFile, at: &[&str], p: &RawPattern) -> Result<Patter
                     format!("{v} mrad is negative; give a divergence ≥ 0"),
                 ));
             }
+            if v > MAX_DIVERGENCE_MRAD {
+                return Err(err(
+                    &["lasers", &idx, "divergence_mrad"],
+                    format!(
+                        "{v} mrad is above the limit of {MAX_DIVERGENCE_MRAD} mrad; give a narrower beam"
+                    ),
+                ));
+            }
             r.divergence_mrad = v;
         }
         if let Some(v) = l.waist_radius_mm {
             check("waist_radius_mm", v)?;
-            if v <= 0.0 {
+            if v <= 0.0 || v > 1000.0 {
                 return Err(err(
                     &["lasers", &idx, "waist_radius_mm"],
-                    format!("{v} mm must be > 0; give the beam's 1/e² radius at the outlet"),
+                    format!(
+                        "{v} mm is outside (0, 1000] mm; give the beam's 1/e² radius at the outlet"
+                    ),
                 ));
             }
             r.waist_radius_m = v * 1e-3;
@@ -533,7 +574,14 @@ fn sensor(src: &SourceFile, s: &RawSensor) -> Result<FrameSensor, SchemaError> {
         };
     }
     if let Some(v) = s.defocus_sigma_px {
-        p.defocus_sigma_px = non_negative(src, &["sensor", "defocus_sigma_px"], v)?;
+        p.defocus_sigma_px = bounds::within(
+            src,
+            &["sensor", "defocus_sigma_px"],
+            v,
+            0.0,
+            MAX_DEFOCUS_SIGMA_PX,
+            "px",
+        )?;
     }
     p.validate()
         .map_err(|e| src.error_at(&["sensor"], e.to_string()))?;
@@ -581,8 +629,20 @@ fn parse_pose(src: &SourceFile, at: &[&str], p: &RawPose) -> Result<Pose, Schema
 }
 
 fn hull(src: &SourceFile, idx: &str, h: &RawHull) -> Result<FrameHull, SchemaError> {
-    let semi = positive(src, &["hulls", idx, "semi_length_m"], h.semi_length_m)?;
-    let radius = positive(src, &["hulls", idx, "radius_m"], h.radius_m)?;
+    let semi = bounds::positive_at_most(
+        src,
+        &["hulls", idx, "semi_length_m"],
+        h.semi_length_m,
+        bounds::MAX_HULL_SIZE_M,
+        "m",
+    )?;
+    let radius = bounds::positive_at_most(
+        src,
+        &["hulls", idx, "radius_m"],
+        h.radius_m,
+        bounds::MAX_HULL_SIZE_M,
+        "m",
+    )?;
     let albedo = match h.albedo {
         Some(a) => {
             finite(src, &["hulls", idx, "albedo"], a)?;
@@ -596,7 +656,7 @@ fn hull(src: &SourceFile, idx: &str, h: &RawHull) -> Result<FrameHull, SchemaErr
         }
         None => 0.3,
     };
-    let hull = Hull::new(semi, radius, albedo)
+    let hull = HullSilhouette::new(semi, radius, albedo)
         .map_err(|e| src.error_at(&["hulls", idx], e.to_string()))?;
     let camera_from_hull = pose_parts(src, &["hulls", idx], &h.rotation, &h.translation)?;
     Ok(FrameHull {

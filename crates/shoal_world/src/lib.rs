@@ -2,9 +2,11 @@
 //! files and world files, their validation and their presets. Every error names the file, the
 //! line and the key, and says what to change (see [`diag`]).
 
+pub mod bounds;
 pub mod diag;
 pub mod frame;
 pub mod monte_carlo;
+pub mod mounts;
 pub mod roles;
 pub mod vehicle;
 pub mod world;

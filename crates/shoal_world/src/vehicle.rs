@@ -65,7 +65,13 @@ use shoal_hydro::{
     ThrusterParams, VehicleModel, VehicleParams,
 };
 
+use crate::bounds::{
+    self, MAX_ACTUATORS, MAX_HULL_SIZE_M, MAX_MASS_KG, MAX_RPM, MAX_TIME_CONSTANT_S,
+};
 use crate::diag::{SchemaError, SourceFile};
+use crate::mounts::{
+    CameraKeys, LightsKeys, RawCameraKeys, RawLightsKeys, camera_keys, lights_keys,
+};
 
 /// rpm → rad/s.
 pub const RPM: f64 = std::f64::consts::TAU / 60.0;
@@ -87,6 +93,8 @@ struct RawVehicle {
     thrusters: Vec<RawThruster>,
     #[serde(default)]
     fins: Vec<RawFin>,
+    camera: Option<RawCameraKeys>,
+    lights: Option<RawLightsKeys>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -138,28 +146,27 @@ struct RawDamping {
 
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-#[allow(non_snake_case)]
 struct RawPrestero {
-    #[serde(default)]
-    Xuu: f64,
-    #[serde(default)]
-    Yvv: f64,
-    #[serde(default)]
-    Yrr: f64,
-    #[serde(default)]
-    Zww: f64,
-    #[serde(default)]
-    Zqq: f64,
-    #[serde(default)]
-    Kpp: f64,
-    #[serde(default)]
-    Mww: f64,
-    #[serde(default)]
-    Mqq: f64,
-    #[serde(default)]
-    Nvv: f64,
-    #[serde(default)]
-    Nrr: f64,
+    #[serde(default, rename = "Xuu")]
+    xuu: f64,
+    #[serde(default, rename = "Yvv")]
+    yvv: f64,
+    #[serde(default, rename = "Yrr")]
+    yrr: f64,
+    #[serde(default, rename = "Zww")]
+    zww: f64,
+    #[serde(default, rename = "Zqq")]
+    zqq: f64,
+    #[serde(default, rename = "Kpp")]
+    kpp: f64,
+    #[serde(default, rename = "Mww")]
+    mww: f64,
+    #[serde(default, rename = "Mqq")]
+    mqq: f64,
+    #[serde(default, rename = "Nvv")]
+    nvv: f64,
+    #[serde(default, rename = "Nrr")]
+    nrr: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -202,7 +209,7 @@ struct RawFin {
 
 /// The collision hull of a vehicle: a capsule along body x.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Hull {
+pub struct HullGeometry {
     pub length: f64,
     pub diameter: f64,
     /// x of the hull's middle in the body frame.
@@ -215,11 +222,16 @@ pub struct VehicleFile {
     pub name: String,
     pub description: Option<String>,
     pub params: VehicleParams,
-    pub hull: Hull,
+    pub hull: HullGeometry,
     /// Thruster names, in the order of `params.thrusters`.
     pub thruster_names: Vec<String>,
     /// Fin names and groups, in the order of `params.fins`.
     pub fin_names: Vec<(String, Option<String>)>,
+    /// The vehicle's own camera (`[camera]`): what a world's `[vehicles.camera]` starts from.
+    pub camera: CameraKeys,
+    /// The vehicle's own light outlets (`[lights]`): what a world's `[vehicles.lights]` starts
+    /// from.
+    pub lights: LightsKeys,
 }
 
 impl VehicleFile {
@@ -278,10 +290,32 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
     if raw.hull.diameter <= 0.0 {
         return Err(src.error_at(&["hull", "diameter"], "must be positive (m)"));
     }
+    bounds::positive_at_most(
+        src,
+        &["hull", "diameter"],
+        raw.hull.diameter,
+        MAX_HULL_SIZE_M,
+        "m",
+    )?;
+    bounds::positive_at_most(
+        src,
+        &["hull", "length"],
+        raw.hull.length,
+        MAX_HULL_SIZE_M,
+        "m",
+    )?;
+    bounds::within(
+        src,
+        &["hull", "center_x"],
+        raw.hull.center_x,
+        -MAX_HULL_SIZE_M,
+        MAX_HULL_SIZE_M,
+        "m",
+    )?;
     if raw.hull.length < raw.hull.diameter {
         return Err(src.error_at(&["hull", "length"], "must be at least the diameter (m)"));
     }
-    let hull = Hull {
+    let hull = HullGeometry {
         length: raw.hull.length,
         diameter: raw.hull.diameter,
         center_x: raw.hull.center_x,
@@ -295,6 +329,7 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
             format!("{} kg: the mass must be positive", rb.mass),
         ));
     }
+    bounds::positive_at_most(src, &["rigid_body", "mass"], rb.mass, MAX_MASS_KG, "kg")?;
     finite_all(src, &["rigid_body", "cg"], &rb.cg)?;
     let inertia = match (rb.inertia, rb.inertia_diagonal) {
         (Some(m), None) => {
@@ -404,16 +439,16 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
     }
     if let Some(p) = &d.prestero {
         let all = [
-            p.Xuu, p.Yvv, p.Yrr, p.Zww, p.Zqq, p.Kpp, p.Mww, p.Mqq, p.Nvv, p.Nrr,
+            p.xuu, p.yvv, p.yrr, p.zww, p.zqq, p.kpp, p.mww, p.mqq, p.nvv, p.nrr,
         ];
         finite_all(src, &["damping", "prestero"], &all)?;
         for (name, v) in [
-            ("Xuu", p.Xuu),
-            ("Yvv", p.Yvv),
-            ("Zww", p.Zww),
-            ("Kpp", p.Kpp),
-            ("Mqq", p.Mqq),
-            ("Nrr", p.Nrr),
+            ("Xuu", p.xuu),
+            ("Yvv", p.yvv),
+            ("Zww", p.zww),
+            ("Kpp", p.kpp),
+            ("Mqq", p.mqq),
+            ("Nrr", p.nrr),
         ] {
             if v > 0.0 {
                 return Err(src.error_at(
@@ -423,16 +458,16 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
             }
         }
         damping.quadratic += Damping::prestero(&PresteroDamping {
-            Xuu: p.Xuu,
-            Yvv: p.Yvv,
-            Yrr: p.Yrr,
-            Zww: p.Zww,
-            Zqq: p.Zqq,
-            Kpp: p.Kpp,
-            Mww: p.Mww,
-            Mqq: p.Mqq,
-            Nvv: p.Nvv,
-            Nrr: p.Nrr,
+            Xuu: p.xuu,
+            Yvv: p.yvv,
+            Yrr: p.yrr,
+            Zww: p.zww,
+            Zqq: p.zqq,
+            Kpp: p.kpp,
+            Mww: p.mww,
+            Mqq: p.mqq,
+            Nvv: p.nvv,
+            Nrr: p.nrr,
         })
         .quadratic;
     }
@@ -440,6 +475,14 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
         .validate()
         .map_err(|e| src.error_at(&["damping"], e.to_string()))?;
     // Thrusters.
+    bounds::count_at_most(
+        src,
+        &["thrusters"],
+        raw.thrusters.len(),
+        MAX_ACTUATORS,
+        "thrusters",
+    )?;
+    bounds::count_at_most(src, &["fins"], raw.fins.len(), MAX_ACTUATORS, "fins")?;
     let mut thrusters = Vec::new();
     let mut thruster_names = Vec::new();
     for (i, t) in raw.thrusters.iter().enumerate() {
@@ -468,6 +511,21 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
         if t.max_rpm <= 0.0 {
             return Err(src.error_at(&["thrusters", &idx, "max_rpm"], "must be positive"));
         }
+        bounds::positive_at_most(
+            src,
+            &["thrusters", &idx, "max_rpm"],
+            t.max_rpm,
+            MAX_RPM,
+            "rpm",
+        )?;
+        bounds::within(
+            src,
+            &["thrusters", &idx, "time_constant_s"],
+            t.time_constant_s,
+            0.0,
+            MAX_TIME_CONSTANT_S,
+            "s",
+        )?;
         crate::diag::finite(src, &["thrusters", &idx, "dead_band_rpm"], t.dead_band_rpm)?;
         crate::diag::finite(
             src,
@@ -607,6 +665,18 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
         fins.push(params);
         fin_names.push((f.name.clone(), f.group.clone()));
     }
+    let camera = raw
+        .camera
+        .as_ref()
+        .map(|c| camera_keys(src, &["camera"], c))
+        .transpose()?
+        .unwrap_or_default();
+    let lights = raw
+        .lights
+        .as_ref()
+        .map(|l| lights_keys(src, &["lights"], l))
+        .transpose()?
+        .unwrap_or_default();
     let params = VehicleParams {
         rigid,
         added_mass,
@@ -625,6 +695,8 @@ pub fn parse_vehicle(src: &SourceFile) -> Result<VehicleFile, SchemaError> {
         hull,
         thruster_names,
         fin_names,
+        camera,
+        lights,
     })
 }
 

@@ -153,7 +153,12 @@ fn impossible_formations_are_refused_with_their_place() {
     );
     // A camera faster than the physics.
     let e = load("formation_line3.toml", |t| {
-        t.replacen("rate_hz = 10.0", "rate_hz = 200.0", 1)
+        assert!(t.contains("camera = { fx = 1400.0, fy = 1400.0 }"));
+        t.replacen(
+            "camera = { fx = 1400.0, fy = 1400.0 }",
+            "camera = { fx = 1400.0, fy = 1400.0, rate_hz = 200.0 }",
+            1,
+        )
     })
     .unwrap_err();
     assert!(e.contains("above the physics rate"), "{e}");

@@ -18,7 +18,7 @@ pub struct FilterGeometry {
 
 impl FilterGeometry {
     /// A camera looking forward from `camera_x` m ahead of the body origin (camera z = body x,
-    /// camera x = body y, camera y = body z, design.md's convention), and a pattern at
+    /// camera x = body y, camera y = body z, the convention of docs/frame-file.md), and a pattern at
     /// `pattern_x` m on the target's x axis whose frame is the target frame rotated the same way
     /// (pattern z along target x). Real mounts come from the world file.
     #[must_use]

@@ -1,5 +1,6 @@
 //! The CPU renderer of camera views: the single-scattered radiance of every laser beam in view
-//! (design.md, "Side-visible beam"), the veiling light, and occluding hulls; then the sensor.
+//! (the single-scattering model of docs/frame-file.md's `[water]`), the veiling light, and
+//! occluding hulls; then the sensor.
 //!
 //! For a pixel whose line of sight is `x(l) = l v` (unit `v`, camera frame) and a Gaussian beam
 //! `o + s b` of power `P0`, per-axis width `σ(s)`, in water of attenuation `c`, scattering `b_λ`
@@ -35,8 +36,10 @@ use nalgebra::{Point2, Point3, Vector3};
 use rayon::prelude::*;
 use shoal_math::{Camera, Pose};
 
-use crate::hull::Hull;
+use crate::hull::HullSilhouette;
 use crate::laser::Pattern;
+pub use crate::rows::Roi;
+pub(crate) use crate::rows::Row;
 use crate::sensor::{self, SensorParams};
 use crate::water::{Water, henyey_greenstein};
 
@@ -46,42 +49,7 @@ use crate::water::{Water, henyey_greenstein};
 pub struct Scene {
     pub water: Water,
     pub patterns: Vec<(Pattern, Pose)>,
-    pub hulls: Vec<(Hull, Pose)>,
-}
-
-/// A pixel rectangle `[x0, x0 + width) × [y0, y0 + height)` of the camera image.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Roi {
-    pub x0: u32,
-    pub y0: u32,
-    pub width: u32,
-    pub height: u32,
-}
-
-impl Roi {
-    /// The whole image of a camera.
-    #[must_use]
-    pub fn full(camera: &Camera) -> Self {
-        Self {
-            x0: 0,
-            y0: 0,
-            width: camera.width(),
-            height: camera.height(),
-        }
-    }
-
-    /// This rectangle clipped to the camera image.
-    #[must_use]
-    pub fn clipped(&self, camera: &Camera) -> Self {
-        let x0 = self.x0.min(camera.width());
-        let y0 = self.y0.min(camera.height());
-        Self {
-            x0,
-            y0,
-            width: self.width.min(camera.width() - x0),
-            height: self.height.min(camera.height() - y0),
-        }
-    }
+    pub hulls: Vec<(HullSilhouette, Pose)>,
 }
 
 /// Numerical controls of the renderer.
@@ -156,7 +124,7 @@ impl PreparedBeam {
 /// A hull ready for rendering.
 #[derive(Debug, Clone, Copy)]
 struct PreparedHull {
-    hull: Hull,
+    hull: HullSilhouette,
     hull_from_camera: Pose,
     /// The camera centre in the hull frame, and the rotation `hull_from_camera` as a matrix.
     camera_in_hull: Point3<f64>,
@@ -203,17 +171,6 @@ impl HullLayer {
         let w = (x1 - x0 + 1) as usize;
         Some(self.delta[(y - y0) as usize * w + (x - x0) as usize])
     }
-}
-
-/// One rendered row: background radiance and explicit spans.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct Row {
-    /// Background channel radiance of this row (veiling light).
-    pub background: [f64; 3],
-    /// Disjoint, sorted inclusive absolute column spans whose values are explicit.
-    pub spans: Vec<(u32, u32)>,
-    /// Values of the span pixels, concatenated in span order.
-    pub values: Vec<[f64; 3]>,
 }
 
 impl<'a> Context<'a> {

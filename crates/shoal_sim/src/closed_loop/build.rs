@@ -20,6 +20,7 @@ use shoal_hydro::VehicleModel;
 use shoal_world::roles::{
     FollowOffset, FollowReference, Formation, LostTrack, Mission, MissionEnd, MissionPath,
 };
+use shoal_world::vehicle::VehicleFile;
 use shoal_world::world::{Role, World, WorldVehicle};
 
 use super::brain::{Actuation, Brain, Kind, Watch, Watched};
@@ -415,13 +416,15 @@ fn apply_lost_track(
 
 /// The autopilot for a vehicle file: a torpedo (propeller, rudder, stern planes) or a fully
 /// actuated thruster vehicle.
-fn autopilot_for(v: &WorldVehicle) -> Result<(Autopilot, Actuation), String> {
-    let fins: Vec<FinGeometry<'_>> = v
-        .vehicle
+/// The fins of a vehicle file as the controllers see them (name, group, geometry), in the
+/// vehicle file's order: what [`TorpedoFins::classify`] sorts into rudder and stern planes.
+#[must_use]
+pub fn fin_geometry(vehicle: &VehicleFile) -> Vec<FinGeometry<'_>> {
+    vehicle
         .params
         .fins
         .iter()
-        .zip(&v.vehicle.fin_names)
+        .zip(&vehicle.fin_names)
         .map(|(f, (name, group))| FinGeometry {
             name,
             group: group.as_deref(),
@@ -431,7 +434,11 @@ fn autopilot_for(v: &WorldVehicle) -> Result<(Autopilot, Actuation), String> {
             lift_slope: f.lift_slope,
             max_deflection: f.max_deflection,
         })
-        .collect();
+        .collect()
+}
+
+fn autopilot_for(v: &WorldVehicle) -> Result<(Autopilot, Actuation), String> {
+    let fins = fin_geometry(&v.vehicle);
     let TorpedoFins {
         rudder,
         elevator: stern,

@@ -11,7 +11,7 @@ use nalgebra::{Point2, Translation3, UnitQuaternion};
 use rayon::prelude::*;
 use shoal_control::{PoseMeasurement, TrackState};
 use shoal_math::{Camera, PatternGeometry, Pose, WindowMargins};
-use shoal_optics::{Hull, RenderOptions, Roi, Scene};
+use shoal_optics::{HullSilhouette, RenderOptions, Roi, Scene};
 use shoal_vision::precise::PreciseParams;
 use shoal_vision::{Estimate, Target};
 use shoal_world::world::{Lights, VehicleCamera};
@@ -276,11 +276,12 @@ impl<'w> Sim<'w> {
                 ));
             }
             let h = other.vehicle.hull;
-            let hull =
-                Hull::new(h.length / 2.0, h.diameter / 2.0, 0.3).map_err(|e| SimError::Setup {
+            let hull = HullSilhouette::new(h.length / 2.0, h.diameter / 2.0, 0.3).map_err(|e| {
+                SimError::Setup {
                     world: world.path.display().to_string(),
                     message: format!("vehicle `{}`: hull: {e}", other.name),
-                })?;
+                }
+            })?;
             scene.hulls.push((
                 hull,
                 camera_from_world

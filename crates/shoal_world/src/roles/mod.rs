@@ -55,9 +55,14 @@
 //! attenuation_per_m = 0.40
 //! ```
 
+pub(crate) mod resolve;
+
 use serde::Deserialize;
 use shoal_optics::water::Water;
 
+use crate::bounds::{
+    self, MAX_DISTANCE_M, MAX_FOLLOW_LINKS, MAX_LAWNMOWER_LEGS, MAX_LIST, MAX_POSITION_M,
+};
 use crate::diag::{SchemaError, SourceFile, finite};
 
 #[derive(Debug, Deserialize)]
@@ -428,15 +433,20 @@ pub(crate) fn parse_mission(
             }
         }
     }
+    if let Some(v) = m.max_heading_rate_deg_s {
+        bounds::positive_at_most(src, &at("max_heading_rate_deg_s"), v, 360.0, "°/s")?;
+    }
+    if let Some(v) = m.lookahead_m {
+        bounds::positive_at_most(src, &at("lookahead_m"), v, MAX_DISTANCE_M, "m")?;
+    }
     let path = match (&m.waypoints, &m.lawnmower) {
         (Some(w), None) => {
             if w.len() < 2 {
                 return Err(src.error_at(&at("waypoints"), "give at least two waypoints"));
             }
+            bounds::count_at_most(src, &at("waypoints"), w.len(), MAX_LIST, "waypoints")?;
             for p in w {
-                for x in p {
-                    finite(src, &at("waypoints"), *x)?;
-                }
+                bounds::vector_within(src, &at("waypoints"), p, MAX_POSITION_M, "m")?;
             }
             MissionPath::Waypoints(w.clone())
         }
@@ -460,6 +470,33 @@ pub(crate) fn parse_mission(
             if l.legs == 0 {
                 return Err(src.error_at(&lat("legs"), "must be at least 1"));
             }
+            if l.legs > MAX_LAWNMOWER_LEGS {
+                return Err(src.error_at(
+                    &lat("legs"),
+                    format!(
+                        "{} legs are above the limit of {MAX_LAWNMOWER_LEGS}; survey fewer legs (or split the survey into missions)",
+                        l.legs
+                    ),
+                ));
+            }
+            for (k, v) in [("leg_length_m", l.leg_length_m), ("spacing_m", l.spacing_m)] {
+                bounds::positive_at_most(src, &lat(k), v, MAX_DISTANCE_M, "m")?;
+            }
+            for (k, v) in [
+                ("start", l.start[0]),
+                ("start", l.start[1]),
+                ("depth_m", l.depth_m),
+            ] {
+                bounds::within(src, &lat(k), v, -MAX_POSITION_M, MAX_POSITION_M, "m")?;
+            }
+            bounds::within(
+                src,
+                &lat("heading_deg"),
+                l.heading_deg,
+                -3600.0,
+                3600.0,
+                "°",
+            )?;
             MissionPath::Lawnmower {
                 start_north: l.start[0],
                 start_east: l.start[1],
@@ -528,6 +565,13 @@ pub(crate) fn parse_formation(
                 "must be positive (m)",
             ));
         }
+        bounds::positive_at_most(
+            src,
+            &["vehicles", idx, "follow_lookahead_m"],
+            l,
+            MAX_DISTANCE_M,
+            "m",
+        )?;
     }
     if follow.is_empty() {
         return Err(src.error_at(
@@ -535,6 +579,13 @@ pub(crate) fn parse_formation(
             "a follower needs at least one [[vehicles.follow]] table (which vehicle, what offset)",
         ));
     }
+    bounds::count_at_most(
+        src,
+        &["vehicles", idx, "follow"],
+        follow.len(),
+        MAX_FOLLOW_LINKS,
+        "[[vehicles.follow]] links",
+    )?;
     let mut links = Vec::new();
     for (j, f) in follow.iter().enumerate() {
         let jdx = j.to_string();
@@ -562,10 +613,18 @@ pub(crate) fn parse_formation(
                 if range <= 0.0 {
                     return Err(src.error_at(&at("range_m"), "must be positive (m)"));
                 }
+                bounds::positive_at_most(src, &at("range_m"), range, MAX_DISTANCE_M, "m")?;
                 let bearing = f.bearing_deg.unwrap_or(180.0);
-                finite(src, &at("bearing_deg"), bearing)?;
+                bounds::within(src, &at("bearing_deg"), bearing, -3600.0, 3600.0, "°")?;
                 let depth = f.depth_offset_m.unwrap_or(0.0);
-                finite(src, &at("depth_offset_m"), depth)?;
+                bounds::within(
+                    src,
+                    &at("depth_offset_m"),
+                    depth,
+                    -MAX_DISTANCE_M,
+                    MAX_DISTANCE_M,
+                    "m",
+                )?;
                 FollowOffset::RangeBearing {
                     range_m: range,
                     bearing_rad: bearing.to_radians(),
@@ -577,7 +636,7 @@ pub(crate) fn parse_formation(
                 let across = f.across_m.unwrap_or(0.0);
                 let down = f.down_m.unwrap_or(0.0);
                 for (k, v) in [("along_m", along), ("across_m", across), ("down_m", down)] {
-                    finite(src, &at(k), v)?;
+                    bounds::within(src, &at(k), v, -MAX_DISTANCE_M, MAX_DISTANCE_M, "m")?;
                 }
                 if along.hypot(across) <= 0.0 {
                     return Err(src.error_at(
@@ -602,6 +661,7 @@ pub(crate) fn parse_formation(
         if f.weight <= 0.0 {
             return Err(src.error_at(&at("weight"), "must be positive"));
         }
+        bounds::positive_at_most(src, &at("weight"), f.weight, 1e6, "")?;
         links.push(FollowLink {
             target,
             offset,
@@ -668,6 +728,13 @@ pub(crate) fn parse_disturbances(
             "must be in [0, 1)",
         ));
     }
+    bounds::count_at_most(
+        src,
+        &["disturbances", "occlusions"],
+        d.occlusions.len(),
+        MAX_LIST,
+        "occlusion windows",
+    )?;
     let mut occlusions = Vec::new();
     for (i, o) in d.occlusions.iter().enumerate() {
         let idx = i.to_string();
@@ -683,6 +750,7 @@ pub(crate) fn parse_disturbances(
                 format!("starts after the run ends ({duration_s} s)"),
             ));
         }
+        bounds::count_at_most(src, &at("vehicles"), o.vehicles.len(), MAX_LIST, "vehicles")?;
         let mut vehicles = Vec::new();
         for v in &o.vehicles {
             let Some(k) = names.iter().position(|n| n == v) else {
