@@ -21,8 +21,9 @@ use std::path::PathBuf;
 
 use shoal_control::{
     Autopilot, ControlError, ControlInput, ControlOutput, ControlStatus, Controller, Demand, Mode,
-    StatusErrors, TrackState, wrap_angle,
+    StatusErrors, TrackState,
 };
+use shoal_math::wrap_pi;
 use shoal_sim::{FormationMetrics, NullRecorder, Sim};
 use shoal_world::world::{World, load_world};
 
@@ -96,7 +97,7 @@ impl Controller for PurePursuit {
             )
         };
         if let Demand::Course { heading, depth, .. } = demand {
-            errors.heading = Some(wrap_angle(heading - nav.yaw()));
+            errors.heading = Some(wrap_pi(heading - nav.yaw()));
             errors.depth = Some(depth - nav.depth);
         }
         ControlOutput {

@@ -12,11 +12,12 @@
 //! [`TorpedoParams::elevator_pitch_sign`] say which yaw/pitch moment a positive deflection makes.
 
 use nalgebra::{Vector3, Vector6};
+use shoal_math::wrap_pi;
 
 use crate::actuator::{ControlCommand, ThrusterAllocator, ThrusterConfig};
 use crate::nav::Navigation;
 use crate::pid::{Pid, PidParams};
-use crate::{ControlError, check_positive, wrap_angle};
+use crate::{ControlError, check_positive};
 
 /// What guidance asks of the autopilot for one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -245,7 +246,7 @@ impl TorpedoAutopilot {
         let n_demand = match steering {
             Steering::Heading(psi_d) => {
                 self.heading
-                    .update_with_rate(wrap_angle(psi_d - yaw), r, 0.0, dt)
+                    .update_with_rate(wrap_pi(psi_d - yaw), r, 0.0, dt)
             }
             Steering::Rate(r_d) => self.yaw_rate.update_with_rate(r_d - r, 0.0, 0.0, dt),
         };
@@ -255,7 +256,7 @@ impl TorpedoAutopilot {
             (-self.depth.update(depth_d, nav.depth, 0.0, dt)).clamp(-p.max_pitch, p.max_pitch);
         let m_demand = self
             .pitch
-            .update_with_rate(wrap_angle(theta_d - pitch), q, 0.0, dt);
+            .update_with_rate(wrap_pi(theta_d - pitch), q, 0.0, dt);
         let elevator = (p.elevator_pitch_sign * flow_sign * m_demand).clamp(-p.max_fin, p.max_fin);
         ControlCommand::Torpedo {
             propeller_rate: rate,
@@ -454,7 +455,7 @@ impl FullyActuatedAutopilot {
             ),
         };
         let n = match heading_d {
-            Some(psi) => p.kp_yaw * wrap_angle(psi - yaw) - p.kd_yaw * w.z,
+            Some(psi) => p.kp_yaw * wrap_pi(psi - yaw) - p.kd_yaw * w.z,
             None => p.kd_yaw * (yaw_rate_d - w.z),
         };
         let k = -p.kp_level * roll - p.kd_level * w.x;
@@ -588,7 +589,7 @@ mod tests {
         }
         assert!((v.u - 1.5).abs() < 0.03, "u = {}", v.u);
         assert!(
-            wrap_angle(v.yaw - FRAC_PI_2).abs() < 1f64.to_radians(),
+            wrap_pi(v.yaw - FRAC_PI_2).abs() < 1f64.to_radians(),
             "yaw = {}",
             v.yaw
         );
@@ -639,7 +640,7 @@ mod tests {
             v.step(&cmd, 0.05);
         }
         assert!((v.pos - target).norm() < 0.05, "pos {}", v.pos);
-        assert!(wrap_angle(v.yaw - 1.0).abs() < 1f64.to_radians());
+        assert!(wrap_pi(v.yaw - 1.0).abs() < 1f64.to_radians());
     }
 
     /// Invalid parameters are refused with the parameter's name.

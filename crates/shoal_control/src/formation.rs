@@ -21,13 +21,14 @@
 //! the leader's heading). The [`LostTrackSupervisor`] and the [`SeparationGuard`] wrap it.
 
 use nalgebra::{Vector2, Vector3};
+use shoal_math::wrap_pi;
 
 use crate::autopilot::{Autopilot, Demand};
 use crate::controller::{ControlInput, ControlOutput, ControlStatus, Controller, StatusErrors};
 use crate::filter::{TrackOutput, TrackState};
 use crate::mode::Mode;
 use crate::safety::{LostTrackParams, LostTrackSupervisor, SafetyMode, SeparationGuard};
-use crate::{ControlError, check_positive, check_range, wrap_angle};
+use crate::{ControlError, check_positive, check_range};
 
 /// The commanded offset of the follower from the watched vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -235,8 +236,8 @@ impl FormationParams {
             for (i, l) in self.links.iter().enumerate() {
                 let behind = match l.offset {
                     FormationOffset::RangeBearing { bearing, .. } => {
-                        (wrap_angle(bearing) - std::f64::consts::PI).abs() < 1e-9
-                            || (wrap_angle(bearing) + std::f64::consts::PI).abs() < 1e-9
+                        (wrap_pi(bearing) - std::f64::consts::PI).abs() < 1e-9
+                            || (wrap_pi(bearing) + std::f64::consts::PI).abs() < 1e-9
                     }
                     FormationOffset::Level { along, across, .. } => across == 0.0 && along < 0.0,
                     FormationOffset::LeaderBody(_) => false,
@@ -363,7 +364,7 @@ impl FormationFollower {
             let along = rel.x * c + rel.y * si;
             let across = -rel.x * si + rel.y * c;
             errs.range_error = Some(along.hypot(across) - range);
-            errs.bearing_error = Some(wrap_angle(across.atan2(along) - bearing));
+            errs.bearing_error = Some(wrap_pi(across.atan2(along) - bearing));
         }
         errs
     }
@@ -392,7 +393,7 @@ impl FormationFollower {
             let heading = match p.facing {
                 Facing::Target => {
                     let tp = tracks[0].position;
-                    wrap_angle(tp.y.atan2(tp.x) - p.camera_bearing)
+                    wrap_pi(tp.y.atan2(tp.x) - p.camera_bearing)
                 }
                 Facing::Reference => psi_ref,
             };
@@ -424,7 +425,7 @@ impl FormationFollower {
         let e_along = eh.dot(&t_hat);
         let e_across = eh.dot(&n_hat);
         let speed = (slot_speed + p.along_gain * e_along).clamp(p.min_speed, p.max_speed);
-        let heading = wrap_angle(chi + (e_across / p.lookahead).atan());
+        let heading = wrap_pi(chi + (e_across / p.lookahead).atan());
         let _ = nav;
         Demand::Course {
             speed,
@@ -529,7 +530,7 @@ impl Controller for FormationFollower {
         let command = self.autopilot.command(&demand, nav, input.dt);
         let mut errors = self.errors(input);
         if let Demand::Course { heading, depth, .. } = demand {
-            errors.heading = Some(wrap_angle(heading - nav.yaw()));
+            errors.heading = Some(wrap_pi(heading - nav.yaw()));
             errors.depth = Some(depth - nav.depth);
         }
         ControlOutput {
@@ -703,7 +704,7 @@ mod tests {
         let range_rms = rms(straight.clone().map(|r| r.links[0].0 - 5.0));
         let bearing_rms = rms(straight
             .clone()
-            .map(|r| wrap_angle(r.links[0].1 - std::f64::consts::PI)));
+            .map(|r| wrap_pi(r.links[0].1 - std::f64::consts::PI)));
         let turn_max = rec
             .iter()
             .filter(|r| r.t > 95.0)

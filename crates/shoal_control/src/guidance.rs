@@ -12,8 +12,9 @@
 //! A waypoint is reached when the along-track distance left is under the acceptance radius.
 
 use nalgebra::Vector3;
+use shoal_math::wrap_pi;
 
-use crate::{ControlError, check_positive, check_range, wrap_angle};
+use crate::{ControlError, check_positive, check_range};
 
 /// A point of the mission in the navigation frame (NED), with an optional speed for the segment
 /// that ends at it.
@@ -260,7 +261,7 @@ impl LosGuidance {
             let lim = p.max_integral / sigma;
             self.y_int = self.y_int.clamp(-lim, lim);
         }
-        let heading = wrap_angle(pi_p - ((e + sigma * self.y_int) / delta).atan());
+        let heading = wrap_pi(pi_p - ((e + sigma * self.y_int) / delta).atan());
         let frac = (s / len).clamp(0.0, 1.0);
         LosOutput {
             heading,

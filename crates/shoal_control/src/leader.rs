@@ -7,7 +7,8 @@ use crate::autopilot::{Autopilot, Demand};
 use crate::controller::{ControlInput, ControlOutput, ControlStatus, Controller, StatusErrors};
 use crate::guidance::{LosGuidance, LosParams, Waypoint};
 use crate::mode::Mode;
-use crate::{ControlError, check_positive, wrap_angle};
+use crate::{ControlError, check_positive};
+use shoal_math::wrap_pi;
 
 /// What the leader does after its last waypoint (the world file's `mission.end`, which
 /// shoal_world parses into its own `roles::MissionEnd`).
@@ -101,7 +102,7 @@ impl Controller for LeaderController {
         // Rate-limit the heading demand.
         let prev = *self.heading_cmd.get_or_insert(nav.yaw());
         let max_step = self.params.max_heading_rate * input.dt.max(0.0);
-        let heading = wrap_angle(prev + wrap_angle(out.heading - prev).clamp(-max_step, max_step));
+        let heading = wrap_pi(prev + wrap_pi(out.heading - prev).clamp(-max_step, max_step));
         self.heading_cmd = Some(heading);
         let demand = if stop {
             Demand::Station {
@@ -131,7 +132,7 @@ impl Controller for LeaderController {
                 demand,
                 errors: StatusErrors {
                     cross_track: Some(out.cross_track),
-                    heading: Some(wrap_angle(heading - nav.yaw())),
+                    heading: Some(wrap_pi(heading - nav.yaw())),
                     depth: Some(out.depth - nav.depth),
                     ..StatusErrors::default()
                 },
@@ -197,7 +198,7 @@ mod tests {
         assert!(
             headings
                 .windows(2)
-                .all(|w| wrap_angle(w[1] - w[0]).abs() <= 0.1 * 0.05 + 1e-12)
+                .all(|w| wrap_pi(w[1] - w[0]).abs() <= 0.1 * 0.05 + 1e-12)
         );
     }
 

@@ -160,31 +160,9 @@ pub(crate) fn check_positive(what: &str, value: f64) -> Result<(), ControlError>
     Ok(())
 }
 
-/// Wrap an angle to `(-π, π]`, radians.
-#[must_use]
-pub fn wrap_angle(a: f64) -> f64 {
-    let two_pi = std::f64::consts::TAU;
-    let mut w = a.rem_euclid(two_pi);
-    if w > std::f64::consts::PI {
-        w -= two_pi;
-    }
-    w
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use approx::assert_relative_eq;
-    use std::f64::consts::PI;
-
-    /// Angles wrap into (−π, π] and keep their direction.
-    #[test]
-    fn wrap_angle_range() {
-        assert_relative_eq!(wrap_angle(3.0 * PI), PI, epsilon = 1e-12);
-        assert_relative_eq!(wrap_angle(-PI), PI, epsilon = 1e-12);
-        assert_relative_eq!(wrap_angle(0.1 - 4.0 * PI), 0.1, epsilon = 1e-12);
-        assert_relative_eq!(wrap_angle(-0.1), -0.1, epsilon = 1e-15);
-    }
 
     /// Range checks refuse NaN and out-of-range values with a message naming the parameter.
     #[test]

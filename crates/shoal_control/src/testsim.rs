@@ -6,6 +6,7 @@
 //! BlueROV2-Heavy-like but deliberately differ from the autopilot's feed-forward.
 
 use nalgebra::{UnitQuaternion, Vector3};
+use shoal_math::wrap_pi;
 
 use crate::actuator::{ControlCommand, ThrusterAllocator, ThrusterConfig};
 use crate::nav::Navigation;
@@ -76,7 +77,7 @@ impl Torpedo {
         let q_dot = (-0.8 * elevator * eff - 0.7 * self.pitch.sin() - self.q) / 1.0;
         let v = self.velocity_nav();
         self.pos += v * dt;
-        self.yaw = crate::wrap_angle(self.yaw + self.r * dt);
+        self.yaw = wrap_pi(self.yaw + self.r * dt);
         self.pitch += self.q * dt;
         self.u += u_dot * dt;
         self.r += r_dot * dt;
@@ -144,7 +145,7 @@ impl Holonomic {
         );
         let r_dot = (tau[5] - 1.5 * self.r * self.r.abs() - 0.5 * self.r) / 0.6;
         self.pos += self.velocity_nav() * dt;
-        self.yaw = crate::wrap_angle(self.yaw + self.r * dt);
+        self.yaw = wrap_pi(self.yaw + self.r * dt);
         self.v += v_dot * dt;
         self.r += r_dot * dt;
     }

@@ -3,13 +3,13 @@
 //! (back-off, re-orientation, braking, stall recovery) and the hold of the final phases.
 
 use nalgebra::Vector3;
+use shoal_math::wrap_pi;
 
 use super::geometry::starboard_of;
 use super::{DockingController, DockingGeometry, DockingPhase, StationView};
 use crate::autopilot::Demand;
 use crate::controller::ControlInput;
 use crate::nav::Navigation;
-use crate::wrap_angle;
 
 /// How far outside the turning circle the mouth must be before a re-orienting torpedo vehicle
 /// that was opening the distance turns towards it (a share of the radius; hysteresis).
@@ -60,10 +60,10 @@ impl DockingController {
                         } if self.phase != DockingPhase::Homing => {
                             let to_mouth = g.mouth.y.atan2(g.mouth.x);
                             let lim = p.max_bearing_to_station;
-                            let off = wrap_angle(heading - to_mouth).clamp(-lim, lim);
+                            let off = wrap_pi(heading - to_mouth).clamp(-lim, lim);
                             Demand::Course {
                                 speed,
-                                heading: wrap_angle(to_mouth + off),
+                                heading: wrap_pi(to_mouth + off),
                                 depth,
                             }
                         }
@@ -79,10 +79,10 @@ impl DockingController {
                 let d = s - nav.position;
                 let course = d.y.atan2(d.x);
                 let yaw = nav.yaw();
-                let heading = if wrap_angle(course - yaw).abs() > std::f64::consts::FRAC_PI_2 {
-                    wrap_angle(yaw + self.swerve_side * std::f64::consts::FRAC_PI_3)
+                let heading = if wrap_pi(course - yaw).abs() > std::f64::consts::FRAC_PI_2 {
+                    wrap_pi(yaw + self.swerve_side * std::f64::consts::FRAC_PI_3)
                 } else {
-                    wrap_angle(course - self.crab(course, nav, p.reorient_speed))
+                    wrap_pi(course - self.crab(course, nav, p.reorient_speed))
                 };
                 let speed = if self.closing_on_mouth(nav) {
                     p.brake_speed
@@ -174,7 +174,7 @@ impl DockingController {
             };
         }
         let course = g.entry_heading - ((e + sigma * self.y_int) / lookahead).atan();
-        let heading = wrap_angle(course - self.crab(course, nav, speed));
+        let heading = wrap_pi(course - self.crab(course, nav, speed));
         Demand::Course {
             speed,
             heading,
@@ -195,8 +195,8 @@ impl DockingController {
             };
             (yaw, side, p.search_sweep, nav.depth)
         });
-        let target = wrap_angle(centre + side * width);
-        if wrap_angle(target - yaw).abs() < 3f64.to_radians() {
+        let target = wrap_pi(centre + side * width);
+        if wrap_pi(target - yaw).abs() < 3f64.to_radians() {
             let wider = (width + p.search_sweep).min(std::f64::consts::PI);
             self.sweep = Some((centre, -side, wider, depth));
         }
@@ -226,7 +226,7 @@ impl DockingController {
     fn reorient_heading(&mut self, nav: &Navigation, to_mouth: f64, mouth: Vector3<f64>) -> f64 {
         let p = &self.params;
         let yaw = nav.yaw();
-        let err = wrap_angle(to_mouth - yaw);
+        let err = wrap_pi(to_mouth - yaw);
         if self.autopilot.is_holonomic() || p.turn_radius <= 0.0 || err.abs() <= p.reorient_heading
         {
             self.opening = None;

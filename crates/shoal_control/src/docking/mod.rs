@@ -63,14 +63,15 @@ pub use params::DockingParams;
 pub use crate::mode::DockingPhase;
 
 use nalgebra::Vector3;
+use shoal_math::wrap_pi;
 
+use crate::ControlError;
 use crate::actuator::ControlCommand;
 use crate::autopilot::Autopilot;
 use crate::controller::{ControlInput, ControlOutput, ControlStatus, Controller, StatusErrors};
 use crate::filter::{TrackOutput, TrackState};
 use crate::mode::Mode;
 use crate::safety::LostTrackSupervisor;
-use crate::{ControlError, wrap_angle};
 
 /// The docking controller. See the module docs.
 #[derive(Debug, Clone, PartialEq)]
@@ -229,7 +230,7 @@ impl Controller for DockingController {
             errors.cross_track = Some(g.cross_track);
             errors.distance_to_mouth = Some(g.distance);
             errors.range = view.track.map(TrackOutput::range);
-            errors.heading = Some(wrap_angle(g.entry_heading - nav.yaw()));
+            errors.heading = Some(wrap_pi(g.entry_heading - nav.yaw()));
             errors.depth = Some(g.depth_demand - nav.depth);
         }
         ControlOutput {

@@ -7,6 +7,7 @@ use crate::filter::{Covariance12, FilterGeometry, FilterParams, RelativePoseFilt
 use crate::testsim::{Torpedo, Vehicle, Vision};
 use nalgebra::UnitQuaternion;
 use shoal_math::Pose;
+use shoal_math::wrap_pi;
 
 const MOUTH_RADIUS: f64 = 0.4;
 
@@ -78,7 +79,7 @@ fn run(
         let lateral = nose.y.hypot(nose.z - 5.0);
         let crossed = nose.x <= 0.0 && nose.x > -0.5;
         if crossed && at_mouth.is_none() {
-            at_mouth = Some((lateral, wrap_angle(v.yaw() - std::f64::consts::PI)));
+            at_mouth = Some((lateral, wrap_pi(v.yaw() - std::f64::consts::PI)));
         }
         captured = crossed && lateral <= MOUTH_RADIUS;
         contact = crossed && lateral > MOUTH_RADIUS;

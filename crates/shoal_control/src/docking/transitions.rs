@@ -2,12 +2,12 @@
 //! phase, aborting to the retry loop, and the checks of each phase.
 
 use nalgebra::Vector3;
+use shoal_math::wrap_pi;
 
 use super::{DockingController, DockingGeometry, DockingPhase, StationView};
 use crate::controller::ControlInput;
 use crate::filter::TrackState;
 use crate::nav::Navigation;
-use crate::wrap_angle;
 
 impl DockingController {
     /// Enter `phase` (a note says why), resetting what the new phase starts afresh.
@@ -99,11 +99,11 @@ impl DockingController {
                 } else if let Some(g) = geo {
                     // Against the heading that holds the entry course in the current.
                     let crab = self.crab(g.entry_heading, nav, p.homing_speed);
-                    let heading_err = wrap_angle(g.entry_heading - crab - nav.yaw()).abs();
+                    let heading_err = wrap_pi(g.entry_heading - crab - nav.yaw()).abs();
                     // Cross-track at the mouth if the course over ground were held (within 45°
                     // of the entry direction; otherwise no prediction).
                     let v = nav.velocity_nav();
-                    let course_err = wrap_angle(v.y.atan2(v.x) - g.entry_heading);
+                    let course_err = wrap_pi(v.y.atan2(v.x) - g.entry_heading);
                     let predicted_miss = if course_err.abs() < std::f64::consts::FRAC_PI_4 {
                         g.cross_track + g.distance.max(0.0) * course_err.tan()
                     } else {
@@ -162,7 +162,7 @@ impl DockingController {
             DockingPhase::Reorient => {
                 let facing = self.mouth_nav.is_some_and(|m| {
                     let d = m - nav.position;
-                    wrap_angle(d.y.atan2(d.x) - nav.yaw()).abs() <= p.reorient_heading
+                    wrap_pi(d.y.atan2(d.x) - nav.yaw()).abs() <= p.reorient_heading
                 });
                 if tracking && facing {
                     self.retries += 1;
