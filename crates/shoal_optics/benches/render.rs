@@ -1,7 +1,9 @@
 //! Rendering cost at 1920×1080 with noise, on one thread: the paper's 10 m face-on frame
 //! (examples/frames/paper_10m.toml) and the two-pattern frame with hulls
 //! (examples/frames/two_patterns.toml), built here in code with the same parameters.
-//! Target: ≤ 20 ms per frame on one core.
+//! Targets: ≤ 20 ms per frame on one core with single scattering; with multiple scattering (the
+//! forward-scatter halo, `render::halo`) a 1080p frame of 8 beams ≤ 25 ms, and a region of interest
+//! proportionally less (group `render_1080p_multiple_scattering_1_thread`).
 #![allow(clippy::unwrap_used)]
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -9,6 +11,7 @@ use nalgebra::{Matrix3, Vector3};
 use shoal_math::pose::pose_from_matrix;
 use shoal_math::{Camera, Intrinsics, Pose};
 use shoal_optics::laser::Pattern;
+use shoal_optics::render::{RenderOptions, Roi, render_roi};
 use shoal_optics::water::{Veiling, Water};
 use shoal_optics::{HullSilhouette, Scene, SensorParams, render, render_radiance};
 
@@ -68,6 +71,8 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("render_1080p_noise_1_thread");
     group.sample_size(20);
     for (name, scene) in [("paper_10m", paper_10m()), ("two_patterns", two_patterns())] {
+        let mut scene = scene;
+        scene.water.multiple_scattering = false;
         group.bench_function(name, |b| {
             b.iter(|| pool.install(|| render(&scene, &cam, &sensor, 1)));
         });
@@ -88,6 +93,33 @@ fn bench(c: &mut Criterion) {
         b.iter(|| pool.install(|| render(&scene, &cam, &quiet, 1)));
     });
     parts.finish();
+    // Multiple scattering on: the two-pattern frame (8 beams, hulls), whole frame and a quarter-by-
+    // quarter window around the first pattern (1/16 of the pixels), and the coastal water version.
+    let mut ms = c.benchmark_group("render_1080p_multiple_scattering_1_thread");
+    ms.sample_size(20);
+    let scene = two_patterns();
+    ms.bench_function("two_patterns_8_beams", |b| {
+        b.iter(|| pool.install(|| render(&scene, &cam, &sensor, 1)));
+    });
+    let roi = Roi {
+        x0: 600,
+        y0: 300,
+        width: 480,
+        height: 270,
+    };
+    ms.bench_function("two_patterns_8_beams_roi_480x270", |b| {
+        b.iter(|| {
+            pool.install(|| render_roi(&scene, &cam, &sensor, 1, roi, &RenderOptions::default()))
+        });
+    });
+    let mut coastal = two_patterns();
+    coastal.water.attenuation_per_m = 0.4;
+    coastal.water.scattering_per_m = 0.32;
+    coastal.water.reference_nm = 450.0;
+    ms.bench_function("two_patterns_8_beams_c0.4", |b| {
+        b.iter(|| pool.install(|| render(&coastal, &cam, &sensor, 1)));
+    });
+    ms.finish();
 }
 
 criterion_group!(benches, bench);

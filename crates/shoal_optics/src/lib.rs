@@ -5,8 +5,11 @@
 //! idealised line drawing ([`paper_style`]) used to reproduce its Fig. 3. Pure computation, no I/O.
 
 pub mod hull;
+pub mod jerlov;
 pub mod laser;
 pub mod paper_style;
+pub mod phase;
+pub mod reference;
 pub mod render;
 pub mod rows;
 pub mod sensor;
@@ -14,6 +17,8 @@ pub mod water;
 
 pub use hull::{HullError, HullSilhouette};
 pub use laser::{Laser, LaserError, LaserRadiometry, Pattern};
+pub use phase::{PhaseError, PhaseFunction};
+pub use reference::{ReferenceImage, ReferenceOptions, render_reference};
 pub use render::{
     RadianceImage, RenderOptions, Roi, Scene, render, render_radiance, render_radiance_roi,
     render_roi,

@@ -1,7 +1,7 @@
 //! Pixel rectangles ([`Roi`]) and rendered rows ([`Row`]): the types the renderer hands to the
 //! sensor model. A row is sparse: a background radiance for the whole row plus explicit values on
-//! a few column spans (near beams, on hulls). A module of its own so that `render` and `sensor`
-//! both depend on it and not on each other.
+//! a few column spans (near beams, on hulls). Its own module so that `render` and `sensor` both
+//! depend on it and not on each other.
 
 use shoal_math::Camera;
 
@@ -42,7 +42,7 @@ impl Roi {
 
 /// One rendered row: background radiance and explicit spans.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct Row {
+pub struct Row {
     /// Background channel radiance of this row (veiling light).
     pub background: [f64; 3],
     /// Disjoint, sorted inclusive absolute column spans whose values are explicit.

@@ -9,8 +9,16 @@
 //! `b(λ) = b(λ_ref) (λ_ref/λ)^n`. The presets are Petzold's (1972) waters at 514 nm (c 0.151/b 0.037
 //! clear ocean, 0.398/0.219 coastal, 2.19/1.82 turbid harbour) and the VIOVG paper's pool
 //! (c = 0.15 m⁻¹ measured with an AC-9).
+//!
+//! The Jerlov presets (`jerlov_I` … `jerlov_9C`) replace that model by the tabulated spectra of
+//! [`crate::jerlov`] (Solonenko & Mobley 2015), scaled so that `c` and `b` at `reference_nm`
+//! (525 nm) are the struct's. `multiple_scattering` switches the fast renderer's forward-scatter
+//! halo ([`crate::render::halo`]) on, or off (single scattering only; the default until the halo
+//! has been compared with the Monte Carlo reference tables of `tests/reference.rs`).
 
 use std::f64::consts::PI;
+
+use crate::jerlov::{JerlovType, jerlov_type};
 
 /// Errors in water parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -25,7 +33,9 @@ pub enum WaterError {
     BadWavelength { name: &'static str, value: f64 },
     #[error("{name} = {value} must be finite")]
     NonFinite { name: &'static str, value: f64 },
-    #[error("unknown water preset `{name}`; use pool, clear_ocean, coastal or turbid_harbour")]
+    #[error(
+        "unknown water preset `{name}`; use pool, clear_ocean, coastal, turbid_harbour or a Jerlov type: jerlov_I, jerlov_IA, jerlov_IB, jerlov_II, jerlov_III, jerlov_1C, jerlov_3C, jerlov_5C, jerlov_7C, jerlov_9C"
+    )]
     UnknownPreset { name: String },
 }
 
@@ -112,7 +122,15 @@ pub struct Water {
     /// Slope `S` of the non-water absorption, nm⁻¹.
     pub absorption_slope_per_nm: f64,
     pub veiling: Veiling,
+    /// Tabulated spectra (a Jerlov type) instead of the bio-optical model.
+    pub spectrum: Option<&'static JerlovType>,
+    /// Render the multiply scattered halo of the beams; false (the default for now): single
+    /// scattering, today's images unchanged.
+    pub multiple_scattering: bool,
 }
+
+/// Reference wavelength of the Jerlov presets, nm.
+pub const JERLOV_REFERENCE_NM: f64 = 525.0;
 
 /// Ratio b/c of Petzold's clear ocean, used when only `c` is given.
 pub const DEFAULT_SCATTERING_ALBEDO: f64 = 0.037 / 0.151;
@@ -134,6 +152,8 @@ impl Water {
             scattering_exponent: 1.0,
             absorption_slope_per_nm: 0.014,
             veiling: Veiling::default(),
+            spectrum: None,
+            multiple_scattering: false,
         };
         w.validate()?;
         Ok(w)
@@ -204,17 +224,31 @@ impl Water {
         Self::preset_unchecked(2.19, 1.82, 514.0)
     }
 
-    /// A preset by name: `pool`, `clear_ocean`, `coastal`, `turbid_harbour`.
+    /// A preset by name: `pool`, `clear_ocean`, `coastal`, `turbid_harbour`, or `jerlov_<type>`
+    /// with type I, IA, IB, II, III, 1C, 3C, 5C, 7C or 9C (case-insensitive).
     pub fn preset(name: &str) -> Result<Self, WaterError> {
         match name {
             "pool" => Ok(Self::pool()),
             "clear_ocean" => Ok(Self::clear_ocean()),
             "coastal" => Ok(Self::coastal()),
             "turbid_harbour" | "turbid_harbor" => Ok(Self::turbid_harbour()),
-            _ => Err(WaterError::UnknownPreset {
-                name: name.to_string(),
-            }),
+            _ => name
+                .strip_prefix("jerlov_")
+                .and_then(Self::jerlov)
+                .ok_or_else(|| WaterError::UnknownPreset {
+                    name: name.to_string(),
+                }),
         }
+    }
+
+    /// A Jerlov water type by its name (`IB`, `5C`, …), spectra from [`crate::jerlov`].
+    #[must_use]
+    pub fn jerlov(type_name: &str) -> Option<Self> {
+        let t = jerlov_type(type_name)?;
+        let (a, b) = t.absorption_scattering(JERLOV_REFERENCE_NM);
+        let mut w = Self::preset_unchecked(a + b, b, JERLOV_REFERENCE_NM);
+        w.spectrum = Some(t);
+        Some(w)
     }
 
     fn preset_unchecked(c: f64, b: f64, reference_nm: f64) -> Self {
@@ -226,12 +260,31 @@ impl Water {
             scattering_exponent: 1.0,
             absorption_slope_per_nm: 0.014,
             veiling: Veiling::default(),
+            spectrum: None,
+            multiple_scattering: false,
         }
     }
 
     /// `a`, `b` and `c` at a wavelength. At `reference_nm` this returns the given `c` and `b`.
     #[must_use]
     pub fn coefficients(&self, wavelength_nm: f64) -> Coefficients {
+        if let Some(t) = self.spectrum {
+            // The table's shape, scaled to the struct's a and b at the reference wavelength.
+            let (a_t, b_t) = t.absorption_scattering(self.reference_nm);
+            let (a, b) = t.absorption_scattering(wavelength_nm);
+            let a_ref = (self.attenuation_per_m - self.scattering_per_m).max(0.0);
+            let absorption = if a_t > 0.0 { a * a_ref / a_t } else { 0.0 };
+            let scattering = if b_t > 0.0 {
+                b * self.scattering_per_m / b_t
+            } else {
+                0.0
+            };
+            return Coefficients {
+                absorption_per_m: absorption,
+                scattering_per_m: scattering,
+                attenuation_per_m: absorption + scattering,
+            };
+        }
         let a_ref = (self.attenuation_per_m - self.scattering_per_m).max(0.0);
         let a_w_ref = pure_water_absorption(self.reference_nm);
         // Absorption at the reference not explained by pure water is attributed to dissolved and

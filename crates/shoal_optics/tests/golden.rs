@@ -1,5 +1,6 @@
-//! Golden image: a small noisy render of the paper's pattern (yawed 30°, 5 m, pool water) must
-//! keep the same bytes. The expected FNV-1a hash lives in `tests/golden/paper_yaw30_320x180.fnv64`
+//! Golden image: a small noisy render of the paper's pattern (yawed 30°, 5 m, pool water, single
+//! scattering: `multiple_scattering = false`) must keep the same bytes — the single-scattering
+//! renderer is unchanged by the multiple-scattering model. The expected FNV-1a hash lives in `tests/golden/paper_yaw30_320x180.fnv64`
 //! and is rewritten only on purpose, with `SHOAL_REGEN_GOLDEN=1 cargo test -p shoal_optics --test
 //! golden`. (The hash depends on the platform's `exp`/`ln`; regenerate on a new libm.)
 #![allow(clippy::unwrap_used)]
@@ -26,8 +27,10 @@ fn golden_image_checksum() {
         nalgebra::Translation3::new(0.05, -0.02, 5.0),
         rotation_from_euler(0.0, 30f64.to_radians(), 0.0),
     );
+    let mut water = Water::pool();
+    water.multiple_scattering = false;
     let scene = Scene {
-        water: Water::pool(),
+        water,
         patterns: vec![(Pattern::paper(0.110, 30f64.to_radians()).unwrap(), pose)],
         hulls: vec![],
     };

@@ -30,9 +30,12 @@ fn bare_sensor() -> SensorParams {
     }
 }
 
+/// These tests check the single-scattering renderer against its closed forms: multiple
+/// scattering (tested in `tests/reference.rs`) is off throughout.
 fn dark_water(c: f64, b: f64, g: f64) -> Water {
     let mut w = Water::new(c, b, 450.0).unwrap();
     w.phase_g = g;
+    w.multiple_scattering = false;
     w.veiling = Veiling {
         radiance_w_m2_sr: 0.0,
         ..Veiling::default()
@@ -63,7 +66,8 @@ fn collimated() -> LaserRadiometry {
     }
 }
 
-fn scene_of(water: Water, pattern: Pattern) -> Scene {
+fn scene_of(mut water: Water, pattern: Pattern) -> Scene {
+    water.multiple_scattering = false;
     Scene {
         water,
         patterns: vec![(pattern, Pose::identity())],
@@ -188,7 +192,8 @@ fn brightness_falls_with_range_as_the_model_says() {
     }
 }
 
-fn paper_scene(water: Water, yaw_deg: f64, range: f64) -> Scene {
+fn paper_scene(mut water: Water, yaw_deg: f64, range: f64) -> Scene {
+    water.multiple_scattering = false;
     let pattern = Pattern::paper(0.110, 30f64.to_radians()).unwrap();
     let pose = Pose::from_parts(
         nalgebra::Translation3::new(0.0, 0.0, range),

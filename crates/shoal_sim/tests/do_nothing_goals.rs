@@ -3,7 +3,8 @@
 //! what its camera sees and holds the course, speed and depth it started with (the autopilot the
 //! sim would give it, on a fixed demand); leaders keep flying their mission. The world then runs
 //! at its full length, and every key of its `[goal]` table, and the implicit `captured` of a
-//! docking world, must be judged not met.
+//! docking world, must be judged not met. (The list of worlds below is every closed-loop world
+//! in `worlds/`; `every_closed_loop_world_is_listed` keeps it so.)
 //!
 //! To keep the runs affordable in a debug build the cameras are read out at half resolution with
 //! the same field of view (width, height, focal length and principal point halved): whether a
@@ -182,4 +183,44 @@ fn formation_diamond4() {
 #[test]
 fn degraded() {
     do_nothing_fails_every_goal("degraded.toml");
+}
+
+#[test]
+fn docking_turbid() {
+    do_nothing_fails_every_goal("docking_turbid.toml");
+}
+
+/// Every world in `worlds/` with a follower or a docking vehicle has its test above.
+#[test]
+fn every_closed_loop_world_is_listed() {
+    let listed = [
+        "docking.toml",
+        "docking_coastal.toml",
+        "docking_lauv.toml",
+        "docking_turbid.toml",
+        "formation_line3.toml",
+        "formation_diamond4.toml",
+        "degraded.toml",
+    ];
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../worlds");
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+            continue;
+        };
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let w = world(name);
+        let closed = w
+            .vehicles
+            .iter()
+            .any(|v| matches!(v.role, Role::Docking { .. } | Role::Follower(_)));
+        assert_eq!(
+            closed,
+            listed.contains(&name),
+            "{name}: closed loop {closed}, but listed {}",
+            listed.contains(&name)
+        );
+    }
 }

@@ -5,7 +5,8 @@
 //! [camera]            # width height fx fy cx cy, optional distortion = [k1, k2, p1, p2, k3]
 //! [pattern]           # wavelength_nm; [[pattern.lasers]] origin, direction, power_w?, divergence_mrad?, waist_radius_mm?
 //! [water]             # optional: preset?, attenuation_per_m, scattering_per_m?, reference_nm?, phase_g?,
-//!                     #   veiling_radiance?, veiling_wavelength_nm?, veiling_gradient?
+//!                     #   veiling_radiance?, veiling_wavelength_nm?, veiling_gradient?,
+//!                     #   multiple_scattering? (true by default; false: single scattering only)
 //! [sensor]            # optional: seed?, exposure? ("auto" or full-scale radiance), auto_target?,
 //!                     #   full_well_electrons?, read_noise_electrons?, noise?, vignetting?, defocus_sigma_px?
 //! [pose]              # optional: rotation (3×3 rows), translation (m): camera_from_pattern
@@ -164,6 +165,7 @@ struct RawWater {
     veiling_radiance: Option<f64>,
     veiling_wavelength_nm: Option<f64>,
     veiling_gradient: Option<f64>,
+    multiple_scattering: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -508,6 +510,9 @@ fn water(src: &SourceFile, w: &RawWater, pattern_nm: f64) -> Result<Water, Schem
         veiling.vertical_gradient = finite(src, &["water", "veiling_gradient"], v)?;
     }
     water.veiling = veiling;
+    if let Some(ms) = w.multiple_scattering {
+        water.multiple_scattering = ms;
+    }
     water
         .validate()
         .map_err(|e| src.error_at(&["water"], e.to_string()))?;

@@ -698,14 +698,18 @@ fn every_bound_is_located() {
 /// The shipped files are inside every limit.
 #[test]
 fn shipped_files_are_within_the_bounds() {
-    for w in [
-        DOCK,
-        LINE3,
-        DIAMOND,
-        DEGRADED,
-        "worlds/docking_coastal.toml",
-    ] {
-        let path = root().join(w);
+    // Every world shipped, found by listing the folders (a new world is covered without an edit).
+    let mut worlds = Vec::new();
+    for dir in ["worlds", "worlds/validation"] {
+        for entry in std::fs::read_dir(root().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                worlds.push(path);
+            }
+        }
+    }
+    assert!(worlds.len() >= 10, "{worlds:?}");
+    for path in worlds {
         let text = std::fs::read_to_string(&path).unwrap();
         load(Kind::World, &path, text).unwrap_or_else(|e| panic!("{e}"));
     }

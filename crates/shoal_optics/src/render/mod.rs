@@ -29,6 +29,7 @@
 //! hull pixels) are evaluated. All other pixels are background, `L∞(row)`. Rows are independent
 //! and rendered in parallel with rayon; results do not depend on the thread count.
 
+pub mod halo;
 pub mod special;
 
 use image::RgbImage;
@@ -39,7 +40,7 @@ use shoal_math::{Camera, Pose};
 use crate::hull::HullSilhouette;
 use crate::laser::Pattern;
 pub use crate::rows::Roi;
-pub(crate) use crate::rows::Row;
+use crate::rows::Row;
 use crate::sensor::{self, SensorParams};
 use crate::water::{Water, henyey_greenstein};
 
@@ -63,6 +64,12 @@ pub struct RenderOptions {
     pub band_sigmas: f64,
     /// Nearest range that contributes (the camera's entrance window), m.
     pub near_m: f64,
+    /// Multiple scattering ([`halo`]): the widest halo band around a beam, pixels each side.
+    pub max_halo_px: f64,
+    /// Halo band half-width in characteristic halo widths (before the cap).
+    pub halo_band_widths: f64,
+    /// Highest order of scattering summed in the halo.
+    pub max_scattering_orders: u32,
 }
 
 impl Default for RenderOptions {
@@ -72,6 +79,9 @@ impl Default for RenderOptions {
             max_beam_length_m: 1000.0,
             band_sigmas: 5.0,
             near_m: 1e-3,
+            max_halo_px: 160.0,
+            halo_band_widths: 6.0,
+            max_scattering_orders: 200,
         }
     }
 }
@@ -112,6 +122,10 @@ pub(crate) struct PreparedBeam {
     rgb: [f64; 3],
     w0: f64,
     half_div: f64,
+    /// Small-angle Cauchy width of the phase function, rad ([`halo::hg_small_angle_width`]).
+    theta0: f64,
+    /// Whether this beam carries the multiple-scattering halo.
+    ms: bool,
 }
 
 impl PreparedBeam {
@@ -140,6 +154,9 @@ struct Context<'a> {
     beams: Vec<PreparedBeam>,
     /// `[beam][roi row]` → inclusive column interval (absolute), empty when `lo > hi`.
     beam_rows: Vec<Vec<(i32, i32)>>,
+    /// `[beam][roi row]` → the halo band's column interval (empty vectors without multiple
+    /// scattering).
+    halo_rows: Vec<Vec<(i32, i32)>>,
     hulls: Vec<PreparedHull>,
     /// `[hull]` → absolute pixel rectangle `(x0, y0, x1, y1)` inclusive (within the image).
     hull_rects: Vec<(i32, i32, i32, i32)>,
@@ -207,6 +224,8 @@ impl<'a> Context<'a> {
                     rgb,
                     w0: l.waist_radius_m,
                     half_div: 0.5e-3 * l.divergence_mrad,
+                    theta0: halo::hg_small_angle_width(scene.water.phase_g),
+                    ms: scene.water.multiple_scattering,
                 });
             }
         }
@@ -236,6 +255,7 @@ impl<'a> Context<'a> {
             opts,
             beams,
             beam_rows: Vec::new(),
+            halo_rows: Vec::new(),
             hulls,
             hull_rects: Vec::new(),
             hull_layers: Vec::new(),
@@ -248,6 +268,15 @@ impl<'a> Context<'a> {
             veil_c,
         };
         ctx.beam_rows = (0..ctx.beams.len()).map(|i| ctx.rasterise(i)).collect();
+        ctx.halo_rows = (0..ctx.beams.len())
+            .map(|i| {
+                if ctx.beams[i].ms {
+                    ctx.rasterise_halo(i)
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
         ctx.hull_rects = ctx.hulls.iter().map(|h| ctx.hull_rect(h)).collect();
         ctx.hull_layers = (0..ctx.hulls.len())
             .map(|k| ctx.hull_layer(&scene.water, k, sensor.defocus_sigma_px))
@@ -384,6 +413,30 @@ impl<'a> Context<'a> {
 
     /// The band of rows and columns where beam `i` contributes, per ROI row.
     fn rasterise(&self, i: usize) -> Vec<(i32, i32)> {
+        let beam = &self.beams[i];
+        let pad_n =
+            (1.1 * self.opts.band_sigmas * (1.0 / 12.0 + self.blur2).sqrt() + 2.0) * self.inv_f;
+        let m_world = 1.1 * self.opts.band_sigmas * beam.sigma(beam.s_end);
+        self.rasterise_band(i, pad_n, m_world, &|beam, s, z| self.band_px(beam, s, z))
+    }
+
+    /// The band where beam `i`'s multiple-scattering halo is evaluated, per ROI row.
+    fn rasterise_halo(&self, i: usize) -> Vec<(i32, i32)> {
+        let pad_n = self.opts.max_halo_px * self.inv_f;
+        self.rasterise_band(i, pad_n, 0.0, &|beam, s, z| {
+            halo::halo_band_px(beam, s, z, self.inv_f, &self.opts)
+        })
+    }
+
+    /// The band of half-width `band(beam, s, z)` pixels around beam `i`, its arc clipped to the
+    /// frustum widened by `pad_n` (normalised) plus `m_world` (m).
+    fn rasterise_band(
+        &self,
+        i: usize,
+        pad_n: f64,
+        m_world: f64,
+        band: &dyn Fn(&PreparedBeam, f64, f64) -> f64,
+    ) -> Vec<(i32, i32)> {
         let roi = self.roi;
         let mut rows = vec![(i32::MAX, i32::MIN); roi.height as usize];
         let beam = &self.beams[i];
@@ -392,9 +445,6 @@ impl<'a> Context<'a> {
         }
         // Clip s ∈ [0, s_end] to the frustum widened by the band (Liang–Barsky).
         let (xl, xh, yl, yh) = self.normalised_bounds();
-        let pad_n =
-            (1.1 * self.opts.band_sigmas * (1.0 / 12.0 + self.blur2).sqrt() + 2.0) * self.inv_f;
-        let m_world = 1.1 * self.opts.band_sigmas * beam.sigma(beam.s_end);
         let (o, d) = (beam.origin, beam.dir);
         let mut lo = 0.0_f64;
         let mut hi = beam.s_end;
@@ -467,9 +517,7 @@ impl<'a> Context<'a> {
                 continue;
             };
             let z_prev = (o + d * s_prev).z;
-            let hw = self
-                .band_px(beam, s_prev, z_prev)
-                .max(self.band_px(beam, s_next, p_next.z));
+            let hw = band(beam, s_prev, z_prev).max(band(beam, s_next, p_next.z));
             self.mark_capsule(&mut rows, q_prev, q_next, hw);
             s_prev = s_next;
             q_prev = q_next;
@@ -639,6 +687,13 @@ impl<'a> Context<'a> {
                 iv.push(r);
             }
         }
+        for rows in &self.halo_rows {
+            if let Some(&r) = rows.get(ri)
+                && r.0 <= r.1
+            {
+                iv.push(r);
+            }
+        }
         let (c0, c1) = (
             self.roi.x0 as i32,
             (self.roi.x0 + self.roi.width) as i32 - 1,
@@ -683,10 +738,8 @@ impl<'a> Context<'a> {
                 }
             }
         }
-        let covered = self
-            .beam_rows
-            .iter()
-            .any(|rows| xi >= rows[ri].0 && xi <= rows[ri].1);
+        let in_band = |rows: &Vec<(i32, i32)>| rows.get(ri).is_some_and(|r| xi >= r.0 && xi <= r.1);
+        let covered = self.beam_rows.iter().any(in_band) || self.halo_rows.iter().any(in_band);
         if !covered {
             return out;
         }
@@ -699,9 +752,29 @@ impl<'a> Context<'a> {
         } else {
             self.hull_hit(&v, xi, yi).map_or(f64::INFINITY, |h| h.0)
         };
-        for (beam, rows) in self.beams.iter().zip(&self.beam_rows) {
+        for (k, (beam, rows)) in self.beams.iter().zip(&self.beam_rows).enumerate() {
             let r = rows[ri];
-            if xi < r.0 || xi > r.1 {
+            let in_core = xi >= r.0 && xi <= r.1;
+            if beam.ms {
+                if !self.halo_rows.get(k).is_some_and(in_band) && !in_core {
+                    continue;
+                }
+                let (core_gain, halo) =
+                    halo::halo_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts);
+                let direct = if in_core {
+                    beam_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts)
+                } else {
+                    0.0
+                };
+                let l = direct * (1.0 + core_gain) + halo;
+                if l > 0.0 {
+                    for (o, c) in out.iter_mut().zip(beam.rgb) {
+                        *o += l * c;
+                    }
+                }
+                continue;
+            }
+            if !in_core {
                 continue;
             }
             let l = beam_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts);

@@ -695,6 +695,9 @@ fn parse_water(src: &SourceFile, w: &RawWater) -> Result<Water, SchemaError> {
     if let Some(g) = w.phase_g {
         water.phase_g = finite(src, &["water", "phase_g"], g)?;
     }
+    if let Some(ms) = w.multiple_scattering {
+        water.multiple_scattering = ms;
+    }
     water
         .validate()
         .map_err(|e| src.error_at(&["water"], e.to_string()))?;

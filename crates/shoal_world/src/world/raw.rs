@@ -32,6 +32,7 @@ pub(crate) struct RawWater {
     pub(crate) attenuation_per_m: Option<f64>,
     pub(crate) scattering_per_m: Option<f64>,
     pub(crate) phase_g: Option<f64>,
+    pub(crate) multiple_scattering: Option<bool>,
 }
 
 #[derive(Debug, Default, Deserialize)]
