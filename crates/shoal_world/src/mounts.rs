@@ -189,6 +189,21 @@ impl LightsKeys {
     }
 }
 
+/// A mount's `position` on its carrier (camera or lights), m: within 10 × the largest pattern.
+fn mount_position(
+    src: &SourceFile,
+    at: &[&str],
+    position: Option<[f64; 3]>,
+) -> Result<Option<Vector3<f64>>, SchemaError> {
+    position
+        .map(|p| {
+            let k = loc_path(at, "position");
+            bounds::vector_within(src, &refs(&k), &p, MAX_PATTERN_SIZE_M * 10.0, "m")
+                .map(|()| Vector3::from(p))
+        })
+        .transpose()
+}
+
 /// Check a camera table at `at` (per key: finite, positive where it must be, within the limits
 /// of [`crate::bounds`]).
 pub(crate) fn camera_keys(
@@ -215,14 +230,7 @@ pub(crate) fn camera_keys(
             loc.finite(&["distortion"], v)?;
         }
     }
-    let position = c
-        .position
-        .map(|p| {
-            let k = loc_path(at, "position");
-            bounds::vector_within(src, &refs(&k), &p, MAX_PATTERN_SIZE_M * 10.0, "m")
-                .map(|()| Vector3::from(p))
-        })
-        .transpose()?;
+    let position = mount_position(src, at, c.position)?;
     Ok(CameraKeys {
         name: c.name.clone(),
         width: side("width", c.width)?,
@@ -353,14 +361,7 @@ pub(crate) fn lights_keys(
             Some(out)
         }
     };
-    let position = l
-        .position
-        .map(|p| {
-            let k = loc_path(at, "position");
-            bounds::vector_within(src, &refs(&k), &p, MAX_PATTERN_SIZE_M * 10.0, "m")
-                .map(|()| Vector3::from(p))
-        })
-        .transpose()?;
+    let position = mount_position(src, at, l.position)?;
     Ok(LightsKeys {
         wavelength_nm,
         preset,

@@ -32,7 +32,7 @@
 
 use nalgebra::Vector3;
 
-use super::{PreparedBeam, RenderOptions};
+use super::{ClosestApproach, PreparedBeam, RenderOptions, closest_approach};
 use crate::water::henyey_greenstein;
 
 /// Cauchy width scale of Henyey–Greenstein at small angles, rad.
@@ -53,17 +53,13 @@ pub(crate) fn halo_radiance(
     blur2: f64,
     opts: &RenderOptions,
 ) -> (f64, f64) {
-    let o = beam.origin;
-    let bd = beam.dir;
-    let cos_a = v.dot(&bd);
-    let sin2 = (1.0 - cos_a * cos_a).max(0.0);
-    let d = -v.dot(&o);
-    let e = -bd.dot(&o);
-    let (l0, s0) = if sin2 > 1e-24 {
-        ((cos_a * e - d) / sin2, (e - cos_a * d) / sin2)
-    } else {
-        (-d, 0.0)
-    };
+    let (o, bd) = (beam.origin, beam.dir);
+    let ClosestApproach {
+        cos_a,
+        sin2,
+        l0,
+        s0,
+    } = closest_approach(beam, v);
     if l0 <= opts.near_m || l0 > l_max || s0 > beam.s_end {
         return (0.0, 0.0);
     }

@@ -788,6 +788,37 @@ impl<'a> Context<'a> {
     }
 }
 
+/// Where the line of sight `l v` passes closest to a beam `o + s b`: the angle between them
+/// (`cos_a`, `sin2` = sin²) and the parameters `l0` (along the sight line) and `s0` (along the
+/// beam) of the two closest points; a sight line parallel to the beam takes the beam's origin.
+pub(crate) struct ClosestApproach {
+    pub cos_a: f64,
+    pub sin2: f64,
+    pub l0: f64,
+    pub s0: f64,
+}
+
+pub(crate) fn closest_approach(beam: &PreparedBeam, v: &Vector3<f64>) -> ClosestApproach {
+    let o = beam.origin;
+    let bd = beam.dir;
+    let cos_a = v.dot(&bd);
+    let sin2 = (1.0 - cos_a * cos_a).max(0.0);
+    // w = 0 − o.
+    let d = -v.dot(&o);
+    let e = -bd.dot(&o);
+    let (l0, s0) = if sin2 > 1e-24 {
+        ((cos_a * e - d) / sin2, (e - cos_a * d) / sin2)
+    } else {
+        (-d, 0.0)
+    };
+    ClosestApproach {
+        cos_a,
+        sin2,
+        l0,
+        s0,
+    }
+}
+
 /// The single-scattered radiance of one beam along one line of sight (see the module doc), W
 /// m⁻² sr⁻¹ before the sensor's spectral weighting. `l_max` is where the line of sight ends
 /// (a hull, or infinity).
@@ -801,16 +832,12 @@ pub(crate) fn beam_radiance(
 ) -> f64 {
     let o = beam.origin;
     let bd = beam.dir;
-    let cos_a = v.dot(&bd);
-    let sin2 = (1.0 - cos_a * cos_a).max(0.0);
-    // Closest approach of l v and o + s b (w = 0 − o).
-    let d = -v.dot(&o);
-    let e = -bd.dot(&o);
-    let (l0, s0) = if sin2 > 1e-24 {
-        ((cos_a * e - d) / sin2, (e - cos_a * d) / sin2)
-    } else {
-        (-d, 0.0)
-    };
+    let ClosestApproach {
+        cos_a,
+        sin2,
+        l0,
+        s0,
+    } = closest_approach(beam, v);
     let delta2 = (v * l0 - o - bd * s0).norm_squared();
     // Limits on u = l − l0.
     let mut lo = opts.near_m - l0;
