@@ -71,6 +71,7 @@ fn files() -> Vec<(PathBuf, Kind)> {
         ("worlds/validation", Kind::World),
         ("worlds/vehicles", Kind::Vehicle),
         ("examples/frames", Kind::Frame),
+        ("examples/frames/turbid", Kind::Frame),
     ] {
         let mut paths: Vec<PathBuf> = std::fs::read_dir(root().join(dir))
             .unwrap()

@@ -7,8 +7,11 @@
 //! `c e^(−c s)` (analog attenuation); at each collision the packet's weight is multiplied by the
 //! single-scattering albedo `b/c` (implicit capture) and a new direction is drawn from the phase
 //! function ([`crate::phase`]: Henyey–Greenstein or Fournier–Forand). Packets below 10⁻³ of their
-//! start weight play Russian roulette (survive with 1/10 at ten times the weight), and every packet
-//! ends when its path reaches the fast renderer's beam length `ln(1/min_relative_power)/c`.
+//! start weight play Russian roulette (survive with 1/10 at ten times the weight). A packet that
+//! has not yet scattered ends at the fast renderer's beam length `ln(1/min_relative_power)/c` (the
+//! fast renderer has no beam beyond it); a scattered packet is not cut by its path length (its
+//! light still reaches the camera: with implicit capture its weight, not its path, carries the
+//! losses) except by a safety cap of `ln(10²⁰)/c`, far beyond where roulette has ended it.
 //!
 //! Next-event (point) estimation toward the camera (e.g. Lux & Koblinger 1991, §5): at every
 //! collision with weight `w` at `x`, range `l = |x|`, the camera receives the irradiance
@@ -17,6 +20,17 @@
 //! `defocus_sigma_px`), as radiance: irradiance divided by the pixel's solid angle
 //! `cos³θ/(f_x f_y)`. The expectation of the image is the radiative-transfer solution for the
 //! laser light (all orders of scattering, no veiling light, no hulls), for a pinhole camera.
+//!
+//! Variance reduction (directional biasing, as in lidar Monte Carlo codes): with a strongly forward
+//! phase function the rare packets that happen to head for the camera carry next-event weights
+//! `p(ψ ≈ 0)` thousands of times the typical `p(90°)`, and dominate the error of every halo
+//! measurement. So at each collision the new direction is drawn, with probability `camera_bias`,
+//! from a Henyey–Greenstein lobe of asymmetry `camera_bias_g` around the direction to the camera
+//! instead of from the phase function around the packet's direction, and the packet's weight is
+//! multiplied by `p / ((1 − ε) p + ε q)`, the ratio of the phase function to the mixture actually
+//! sampled: the estimate stays unbiased whatever ε, only its variance changes. Collisions within `near_m` of the pinhole
+//! do not contribute: the point estimator's variance diverges there (light scattered that close to
+//! the camera is outside the scenes this renderer checks, whose beams pass metres away).
 //!
 //! Determinism: the photons of each laser are split over a fixed number of `streams`, each with its
 //! own generator seeded from (seed, stream); streams run in parallel and are summed in order, so
@@ -29,9 +43,10 @@ use rand::{Rng, SeedableRng, rngs::Xoshiro256PlusPlus};
 use rayon::prelude::*;
 use shoal_math::Camera;
 
-use crate::phase::PhaseFunction;
+use crate::phase::{PhaseFunction, sample_hg};
 use crate::render::Scene;
 use crate::sensor::normal_quantile;
+use crate::water::henyey_greenstein;
 
 /// Numerical controls of the reference renderer.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,12 +57,17 @@ pub struct ReferenceOptions {
     pub streams: u32,
     pub seed: u64,
     pub phase: PhaseFunction,
-    /// Packets end when `e^(−c · path)` falls below this (the fast renderer's beam length).
+    /// Unscattered packets end where `e^(−c · path)` falls below this (the fast renderer's beam
+    /// length).
     pub min_relative_power: f64,
     /// Nearest range that contributes, m.
     pub near_m: f64,
     /// Gaussian defocus of the camera, pixels.
     pub defocus_sigma_px: f64,
+    /// Share ε of the scatterings whose direction is drawn toward the camera (0 = analog).
+    pub camera_bias: f64,
+    /// Henyey–Greenstein asymmetry of the lobe around the camera direction.
+    pub camera_bias_g: f64,
 }
 
 impl Default for ReferenceOptions {
@@ -58,8 +78,10 @@ impl Default for ReferenceOptions {
             seed: 1,
             phase: PhaseFunction::HenyeyGreenstein { g: 0.92 },
             min_relative_power: 1e-4,
-            near_m: 1e-3,
+            near_m: 0.3,
             defocus_sigma_px: 0.6,
+            camera_bias: 0.5,
+            camera_bias_g: 0.97,
         }
     }
 }
@@ -210,14 +232,16 @@ fn trace(
     let mut u = (src.dir + src.e1 * t1 + src.e2 * t2).normalize();
     let mut weight = w0;
     let albedo = src.b / src.c;
-    let path_max = -opts.min_relative_power.ln() / src.c;
+    let beam_end = -opts.min_relative_power.ln() / src.c;
+    let path_cap = 20.0 * std::f64::consts::LN_10 / src.c;
+    let mut scattered = false;
     let mut path = 0.0;
     let k = camera.intrinsics;
     let inv_ff = 1.0 / (k.fx * k.fy);
     loop {
         let step = -(1.0 - uniform(rng)).ln() / src.c;
         path += step;
-        if path > path_max {
+        if path > path_cap || (!scattered && path > beam_end) {
             return;
         }
         p += u * step;
@@ -256,10 +280,32 @@ fn trace(
                 return;
             }
         }
-        let cos_t = opts.phase.sample_cos(uniform(rng));
-        let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
-        let phi = 2.0 * std::f64::consts::PI * uniform(rng);
-        let (a, b) = orthonormal(&u);
-        u = (u * cos_t + (a * phi.cos() + b * phi.sin()) * sin_t).normalize();
+        let eps = opts.camera_bias.clamp(0.0, 1.0);
+        let to_cam = -p / p.norm().max(1e-12);
+        let biased = eps > 0.0 && uniform(rng) < eps;
+        let new_u = if biased {
+            turn(
+                &to_cam,
+                sample_hg(opts.camera_bias_g, uniform(rng)),
+                uniform(rng),
+            )
+        } else {
+            turn(&u, opts.phase.sample_cos(uniform(rng)), uniform(rng))
+        };
+        if eps > 0.0 {
+            let pf = opts.phase.value(u.dot(&new_u));
+            let q = henyey_greenstein(opts.camera_bias_g, to_cam.dot(&new_u));
+            weight *= pf / ((1.0 - eps) * pf + eps * q);
+        }
+        u = new_u;
+        scattered = true;
     }
+}
+
+/// The unit vector at polar angle `acos(cos_t)` from `axis` and azimuth `2π xi`.
+fn turn(axis: &Vector3<f64>, cos_t: f64, xi: f64) -> Vector3<f64> {
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = 2.0 * std::f64::consts::PI * xi;
+    let (a, b) = orthonormal(axis);
+    (axis * cos_t + (a * phi.cos() + b * phi.sin()) * sin_t).normalize()
 }

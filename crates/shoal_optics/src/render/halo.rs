@@ -25,6 +25,9 @@
 //! component of width W seen `x₀` before the outlet (along the line) keeps the fraction
 //! `½(1 − x₀/√(W² + δ² + x₀²))`, which is the glow around the outlet.
 //!
+//! The halo is evaluated in a band around each beam ([`halo_band_px`]: a few characteristic
+//! widths, capped at `max_halo_px`) and fades to zero over the band's outer quarter.
+//!
 //! Assumptions (the SAA's): the scattered light keeps the phase value `p(ψ)` of the beam
 //! direction; light scattered at large angles is spread far from the line (as path radiance over
 //! a wide band, cut at `max_halo_px`) rather than removed; lines of sight nearly along the beam
@@ -126,7 +129,13 @@ pub(crate) fn halo_radiance(
     }
     let atten = (-beam.c * (s + l)).exp();
     let phase = henyey_greenstein(beam.g, -cos_a);
-    let halo = beam.b * phase * beam.power_w * atten * density / sin_a.max(0.1);
+    // Fade the halo out over the outer quarter of its band (smoothstep), so that the band's edge
+    // (capped at `max_halo_px` in turbid water) leaves no step in the image.
+    let band = halo_band_px(beam, s, (o + bd * s).z, inv_f, opts);
+    let d_px = delta2.sqrt() / (l0 * inv_f);
+    let t = ((band - d_px) / (0.25 * band)).clamp(0.0, 1.0);
+    let taper = t * t * (3.0 - 2.0 * t);
+    let halo = taper * beam.b * phase * beam.power_w * atten * density / sin_a.max(0.1);
     (core, halo)
 }
 
