@@ -545,14 +545,14 @@ fn fast_renderer_profile_and_halo_match_reference() {
 
 /// The same at every point of the grid, up to c R = 15.
 #[test]
-#[ignore = "not met at c R ≥ 6: FWHM +133 % at c 0.4, 15 m, 45°; at c 1, 15 m the peak +169 % / +953 % (docs/turbid-water.md)"]
+#[ignore = "not met at c R ≥ 6: FWHM +131 % at c 0.4, 15 m, 45°; at c 1, 15 m the peak +169 % / +953 % (docs/turbid-water.md)"]
 fn fast_renderer_profile_and_halo_match_reference_everywhere() {
     compare_with_reference(&["peak", "fwhm", "e20", "halo"], f64::INFINITY);
 }
 
 /// The glow behind the outlet within 20 % of the reference.
 #[test]
-#[ignore = "not met: the fast renderer's outlet glow is 12–72 % above the reference (docs/turbid-water.md)"]
+#[ignore = "not met: the outlet glow is within 20 % at 9 of 18 points; side-on 18–47 % too bright (docs/turbid-water.md)"]
 fn fast_renderer_outlet_glow_matches_reference() {
     compare_with_reference(&["glow"], f64::INFINITY);
 }

@@ -19,8 +19,9 @@
 //! beam point at (s, l) is `b p(ψ) P₀ e^(−c(s+l)) / sin α` times
 //! `g(δ) + Σ_{n≥1} (τⁿ/n!) E[C(δ; θ₀ Σᵢ tᵢ)]`, τ = b(s + l), `C(δ; W) = W/(π(W² + δ²))`, `tᵢ`
 //! uniform on the two legs (weights s and l), `δ` the distance of the line of sight from the beam
-//! axis. Order 1 is integrated in closed form (a logarithm); orders ≥ 2 use the width's mean and
-//! spread (two-point quadrature). Widths below twice the core's blur `σ_e` (pixel, defocus, beam
+//! axis. Order 1 is integrated in closed form (a logarithm), or near an outlet, where each width
+//! sees a different share of the line, by 8-point Gauss–Legendre in ln W; orders ≥ 2 use the
+//! width's mean and spread (two-point quadrature). Widths below twice the core's blur `σ_e` (pixel, defocus, beam
 //! waist) are added to the sharp core instead. Near the outlet the line is semi-infinite: a
 //! component of width W seen `x₀` before the outlet (along the line) keeps the fraction
 //! `½(1 − x₀/√(W² + δ² + x₀²))`, which is the glow around the outlet.
@@ -37,6 +38,18 @@ use nalgebra::Vector3;
 
 use super::{ClosestApproach, PreparedBeam, RenderOptions, closest_approach};
 use crate::water::henyey_greenstein;
+
+/// Gauss–Legendre nodes and weights on [−1, 1], 8 points (Abramowitz & Stegun, Table 25.4).
+const GAUSS_LEGENDRE_8: [(f64, f64); 8] = [
+    (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+    (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
+    (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
+];
 
 /// Cauchy width scale of Henyey–Greenstein at small angles, rad.
 #[must_use]
@@ -99,8 +112,22 @@ pub(crate) fn halo_radiance(
             continue;
         }
         core += mass * w_min / w_max;
-        let log = ((w_max * w_max + delta2) / (w_min * w_min + delta2)).ln();
-        density += mass / (2.0 * std::f64::consts::PI * w_max) * log * end(0.5 * (w_max + w_min));
+        if x0 <= 0.0 && x0 * x0 > 400.0 * (w_max * w_max + delta2) {
+            // Far along the line from the outlet: every width sees an unbounded line.
+            let log = ((w_max * w_max + delta2) / (w_min * w_min + delta2)).ln();
+            density += mass / (2.0 * std::f64::consts::PI * w_max) * log;
+        } else {
+            // Near the outlet each width sees its own share of the semi-infinite line: integrate
+            // over the widths (uniform on [w_min, w_max]) in ln W by Gauss–Legendre.
+            let (u0, u1) = (w_min.ln(), w_max.ln());
+            let (mid, half) = (0.5 * (u0 + u1), 0.5 * (u1 - u0));
+            let mut acc = 0.0;
+            for (xi, wi) in GAUSS_LEGENDRE_8 {
+                let w = (mid + half * xi).exp();
+                acc += wi * w * cauchy(w) * end(w);
+            }
+            density += mass / w_max * half * acc;
+        }
     }
     // Orders ≥ 2: a sum of n widths, mean n m₁, variance n v₁.
     let total = s + l;
