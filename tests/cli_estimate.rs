@@ -254,3 +254,110 @@ fn unreadable_images_exit_1_and_bad_frames_exit_2() {
         );
     }
 }
+
+/// `--overlay DIR` writes one PNG per image, the image's size, with the fitted lines, the
+/// reprojected pattern and the answer drawn on it (cyan, red and white pixels the input did not
+/// have), and the refusal written on a frame without a pattern; the sigma flags are the
+/// tolerance: a tight one refuses the same frame, saying so; a bad value exits 2, naming the
+/// flag.
+#[test]
+fn overlay_and_tolerance_flags() {
+    let d = dir().join("overlay");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let frame = d.join("frame.toml");
+    std::fs::write(&frame, FRAME).unwrap();
+    let cover = draw();
+    let (w, h) = (1920u32, 1080u32);
+    let rgb = image::RgbImage::from_fn(w, h, |x, y| {
+        let c = cover[(y * w + x) as usize];
+        image::Rgb([0, (c * 30.0) as u8, (c * 255.0) as u8])
+    });
+    let beams = d.join("beams.png");
+    rgb.save(&beams).unwrap();
+    let empty = d.join("empty.png");
+    image::RgbImage::new(w, h).save(&empty).unwrap();
+    let out = d.join("out");
+    let (code, lines, stderr) = shoal(&[
+        "estimate",
+        "--config",
+        frame.to_str().unwrap(),
+        "--overlay",
+        out.to_str().unwrap(),
+        beams.to_str().unwrap(),
+        empty.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_near_truth(&lines[0]);
+    assert_eq!(lines[0]["beams"], 4);
+    assert!(
+        lines[0].get("partial").is_none(),
+        "a full pose: {}",
+        lines[0]
+    );
+    assert_eq!(lines[0]["covariance"].as_array().unwrap().len(), 6);
+    assert_eq!(lines[1]["ok"], false);
+    let count = |img: &image::RgbImage, c: [u8; 3]| img.pixels().filter(|p| p.0 == c).count();
+    let over = image::open(out.join("beams.overlay.png"))
+        .unwrap()
+        .to_rgb8();
+    assert_eq!(over.dimensions(), (w, h));
+    assert!(count(&over, [0, 230, 255]) > 500, "fitted lines drawn");
+    assert!(
+        count(&over, [255, 50, 40]) > 500,
+        "reprojected pattern drawn"
+    );
+    assert!(count(&over, [40, 255, 60]) > 50, "wing lights drawn");
+    assert!(count(&over, [255, 255, 255]) > 200, "caption written");
+    let refused = image::open(out.join("empty.overlay.png"))
+        .unwrap()
+        .to_rgb8();
+    assert!(count(&refused, [255, 255, 255]) > 200, "refusal written");
+    assert_eq!(
+        count(&refused, [255, 50, 40]),
+        0,
+        "no pose, no pattern drawn"
+    );
+
+    // A tolerance tighter than the frame allows refuses it and says which.
+    let (code, lines, _) = shoal(&[
+        "estimate",
+        "--config",
+        frame.to_str().unwrap(),
+        "--max-rotation-sigma-deg",
+        "0.0001",
+        beams.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    assert_eq!(lines[0]["ok"], false, "{}", lines[0]);
+    assert!(
+        lines[0]["error"].as_str().unwrap().contains("0.00°"),
+        "{}",
+        lines[0]
+    );
+    let (code, lines, _) = shoal(&[
+        "estimate",
+        "--config",
+        frame.to_str().unwrap(),
+        "--max-translation-sigma-pct",
+        "5",
+        "--max-rotation-sigma-deg",
+        "10",
+        beams.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    assert_near_truth(&lines[0]);
+    for bad in ["-1", "nan", "abc"] {
+        let (code, lines, stderr) = shoal(&[
+            "estimate",
+            "--config",
+            frame.to_str().unwrap(),
+            "--max-rotation-sigma-deg",
+            bad,
+            beams.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(lines.is_empty());
+        assert!(stderr.contains("--max-rotation-sigma-deg"), "{stderr}");
+    }
+}

@@ -24,7 +24,7 @@ pub const FONT: &str = "sans-serif";
 
 /// Register the embedded font with plotters (once per process; later calls return the first
 /// outcome).
-fn register_font() -> anyhow::Result<()> {
+pub fn register_font() -> anyhow::Result<()> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU_SANS).is_ok()

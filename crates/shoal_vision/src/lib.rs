@@ -10,7 +10,7 @@ pub mod paper;
 pub mod precise;
 pub mod types;
 
-pub use types::{Estimate, EstimateError, ImageLine, Mode, Target};
+pub use types::{Estimate, EstimateError, ImageLine, Mode, Partial, Target};
 
 /// Estimate the pose of `target`'s pattern in `image` with the chosen mode.
 pub fn estimate(

@@ -67,7 +67,35 @@ pub struct Estimate {
     pub reprojection_rms_px: f64,
     /// Covariance of the pose (rotation vector then translation, rad and m), when known.
     pub covariance: Option<Matrix6<f64>>,
+    /// `None` for a full 6-DoF pose. `Some(Partial::Position)` when only the pattern's position
+    /// is known (two beams seen): then only `camera_from_pattern.translation` is an estimate,
+    /// the rotation is the solver's best guess and must not be used, and the covariance's
+    /// rotation block is set to [`UNKNOWN_ROTATION_VARIANCE`] on its diagonal (zero cross terms)
+    /// so that a consumer that ignores this flag still weights the rotation as unknown.
+    pub partial: Option<Partial>,
 }
+
+/// What a partial estimate gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Partial {
+    /// The position of the pattern's origin in the camera frame (3 DoF) and its 3×3 covariance
+    /// (the translation block of [`Estimate::covariance`]).
+    Position,
+}
+
+impl Partial {
+    /// The name used in the CLI's JSON (`"partial": "position"`).
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Partial::Position => "position",
+        }
+    }
+}
+
+/// Variance (rad²) put on the rotation diagonal of a position-only estimate's covariance: π², a
+/// rotation known to no better than half a turn.
+pub const UNKNOWN_ROTATION_VARIANCE: f64 = std::f64::consts::PI * std::f64::consts::PI;
 
 /// Why the estimator gave no pose. Every variant says so in words.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

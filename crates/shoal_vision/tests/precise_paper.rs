@@ -1,5 +1,5 @@
 //! The paper's simulation (Fig. 3): 1920×1080, f = 5600 px, 110 mm square, beams drawn as
-//! anti-aliased 3-px lines; the default mode over the paper's three sweeps must reach the issue's
+//! anti-aliased 3-px lines; the default mode over the paper's three sweeps must reach these
 //! targets: translation error ≤ 0.5 % (median ≤ 0.2 %), rotation error ≤ 3° for β < 20° and
 //! ≤ 1° for β ≥ 20°.
 #![allow(

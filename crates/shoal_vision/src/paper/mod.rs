@@ -253,6 +253,7 @@ pub fn estimate_with(
         lines: lines_by_laser,
         reprojection_rms_px: reg.candidate.rms_px,
         covariance: None,
+        partial: None,
     })
 }
 

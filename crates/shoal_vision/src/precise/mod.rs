@@ -43,6 +43,8 @@ pub mod coarse;
 pub mod colour;
 pub mod ippe;
 pub mod model;
+pub mod p3l;
+pub mod position;
 pub mod refine;
 pub mod register;
 pub mod ridge;
@@ -75,15 +77,17 @@ pub struct PreciseParams {
     pub max_chi2_per_dof: f64,
     /// Largest RMS of the line residuals, pixels.
     pub max_line_rms_px: f64,
-    /// Largest one-sigma rotation uncertainty accepted, radians.
+    /// The caller's tolerance: largest one-sigma rotation uncertainty accepted, radians
+    /// (`shoal estimate --max-rotation-sigma-deg`) …
     pub max_rotation_sigma: f64,
-    /// Largest one-sigma translation uncertainty accepted, as a fraction of the range.
+    /// … and largest one-sigma translation uncertainty accepted, as a fraction of the range
+    /// (`--max-translation-sigma-pct`). A pose is refused only when its covariance says it
+    /// misses this tolerance, or when another pose that fits differs from it by more.
     pub max_translation_sigma: f64,
-    /// A distinct pose within this χ² of the best makes the answer ambiguous …
+    /// Distinct poses within this χ² of the best fit about equally well: if they lie within the
+    /// tolerance above of the best, the rule picks one and its covariance is widened to cover
+    /// the others; if one lies farther, the answer is refused as ambiguous.
     pub ambiguity_chi2: f64,
-    /// … if it differs by more than this rotation (radians) or relative translation.
-    pub ambiguity_rotation: f64,
-    pub ambiguity_translation: f64,
     /// Brightness decides between symmetric twins when its mismatch is lower by this much.
     pub power_margin: f64,
     /// Beams count as seen under similar scattering angles below this |Δ cos|.
@@ -95,6 +99,12 @@ pub struct PreciseParams {
     /// How the reported pose covariance models the lines ([`refine::pose_covariance`]); the
     /// rotation and translation sigma gates above use that covariance.
     pub covariance: CovarianceParams,
+    /// Answer with a position-only estimate ([`crate::Partial::Position`]) when only two beams
+    /// (one wing) are found. Off by default: a caller must read [`Estimate::partial`] before
+    /// using such an answer (its rotation is not an estimate).
+    pub position_only: bool,
+    /// The position-only estimate's parameters ([`position`]).
+    pub position: position::PositionParams,
 }
 
 impl Default for PreciseParams {
@@ -111,13 +121,13 @@ impl Default for PreciseParams {
             max_rotation_sigma: 3f64.to_radians(),
             max_translation_sigma: 0.01,
             ambiguity_chi2: 9.0,
-            ambiguity_rotation: 3f64.to_radians(),
-            ambiguity_translation: 0.01,
             power_margin: 0.15,
             power_max_dcos: 0.15,
             min_image_side: 16,
             min_line_snr: 4.5,
             covariance: CovarianceParams::default(),
+            position_only: false,
+            position: position::PositionParams::default(),
         }
     }
 }
@@ -156,6 +166,15 @@ pub fn detect(
     target: &Target,
     params: &PreciseParams,
 ) -> Result<Detection, EstimateError> {
+    detect_traced(image, target, params, &mut Trace::default())
+}
+
+fn detect_traced(
+    image: &RgbImage,
+    target: &Target,
+    params: &PreciseParams,
+    trace: &mut Trace,
+) -> Result<Detection, EstimateError> {
     let cam = &target.camera;
     let (w, h) = image.dimensions();
     if w != cam.width() || h != cam.height() {
@@ -189,6 +208,7 @@ pub fn detect(
         params.max_off_ratio,
     );
     let coarse = coarse::detect(img, &matched, &params.coarse);
+    trace.coarse.clone_from(&coarse.lines);
     if coarse.lines.is_empty() {
         return Err(EstimateError::NoBeams {
             detail: format!(
@@ -238,6 +258,19 @@ pub fn detect(
         let s = |l: &BeamLine| l.sections as f64 * l.peak_snr.max(0.0).sqrt();
         s(b).total_cmp(&s(a))
     });
+    trace.lines.clone_from(&kept);
+    for i in 0..kept.len() {
+        for j in i + 1..kept.len() {
+            if let Some((p, _)) = refine::crossing(&kept[i], &kept[j])
+                && p.x >= 0.0
+                && p.y >= 0.0
+                && p.x < f64::from(w)
+                && p.y < f64::from(h)
+            {
+                trace.crossings.push(p);
+            }
+        }
+    }
     Ok(Detection {
         lines: kept,
         pixel_sigma: coarse.pixel_sigma,
@@ -277,17 +310,41 @@ pub fn estimate_with(
     target: &Target,
     params: &PreciseParams,
 ) -> Result<Estimate, EstimateError> {
+    estimate_traced(image, target, params).0
+}
+
+/// What the pipeline saw on the way to its answer, for diagnostics (`shoal estimate --overlay`).
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// The coarse stage's lines (undistorted pixels).
+    pub coarse: Vec<coarse::CoarseLine>,
+    /// The refined beam lines (undistorted pixels).
+    pub lines: Vec<BeamLine>,
+    /// Crossings of every two refined lines inside the image (undistorted pixels).
+    pub crossings: Vec<Vector2<f64>>,
+}
+
+/// [`estimate_with`], also returning what was seen on the way ([`Trace`]).
+pub fn estimate_traced(
+    image: &RgbImage,
+    target: &Target,
+    params: &PreciseParams,
+) -> (Result<Estimate, EstimateError>, Trace) {
+    let mut trace = Trace::default();
+    let result = run(image, target, params, &mut trace);
+    (result, trace)
+}
+
+fn run(
+    image: &RgbImage,
+    target: &Target,
+    params: &PreciseParams,
+    trace: &mut Trace,
+) -> Result<Estimate, EstimateError> {
     let model = PatternModel::new(&target.pattern).ok_or_else(|| EstimateError::Solver {
         detail: "the pattern has fewer than 4 wing lights".into(),
     })?;
-    let det = detect(image, target, params)?;
-    let needed = model.origins.len().min(4);
-    if det.lines.len() < needed {
-        return Err(EstimateError::TooFewLines {
-            found: det.lines.len(),
-            needed,
-        });
-    }
+    let det = detect_traced(image, target, params, trace)?;
     let ki = target.camera.intrinsics;
     let k = Pinhole {
         fx: ki.fx,
@@ -295,64 +352,147 @@ pub fn estimate_with(
         cx: ki.cx,
         cy: ki.cy,
     };
-    let cands = register::candidates(&k, &model, &det.lines, &params.register);
+    let needed = model.origins.len().min(4);
+    let mut first_error = None;
+    if det.lines.len() >= needed {
+        let cands = register::candidates(&k, &model, &det.lines, &params.register);
+        match solve(&model, target, &det.lines, &cands, params) {
+            Ok(e) => return Ok(e),
+            Err(e) => first_error = Some(e),
+        }
+    }
+    // One beam hidden (or one line not a beam): three lines, P3L.
+    if det.lines.len() >= 3 && model.origins.len() >= 3 {
+        let cands = register::candidates_of(&k, &model, &det.lines, &params.register, 3);
+        match solve(&model, target, &det.lines, &cands, params) {
+            Ok(e) => return Ok(e),
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    if params.position_only && det.lines.len() >= 2 {
+        match position::estimate(&k, &model, target, &det.lines, params) {
+            Ok(e) => return Ok(e),
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    Err(first_error.unwrap_or(EstimateError::TooFewLines {
+        found: det.lines.len(),
+        needed,
+    }))
+}
+
+/// The answer from registered candidates: the ambiguity rule, the symmetry rule, the
+/// covariance and the gates.
+fn solve(
+    model: &PatternModel,
+    target: &Target,
+    lines: &[BeamLine],
+    cands: &[Candidate],
+    params: &PreciseParams,
+) -> Result<Estimate, EstimateError> {
     let Some(best) = cands.first() else {
         return Err(EstimateError::Registration {
             detail: format!(
                 "no physical assignment of {} lines to the pattern's {} lasers",
-                det.lines.len(),
+                lines.len(),
                 model.origins.len()
             ),
         });
     };
-    // Ambiguity: a distinct (non-twin) pose nearly as good.
+    // Ambiguity: distinct (non-twin) poses nearly as good. Those within the caller's tolerance
+    // of the best are kept (the answer's covariance is widened to cover them); one farther off
+    // makes the answer ambiguous.
+    let mut rivals: Vec<&Candidate> = Vec::new();
     for other in &cands[1..] {
         if other.refined.chi2 > best.refined.chi2 + params.ambiguity_chi2 {
             break;
         }
-        if twins(&model, &best.refined.pose, &other.refined.pose, 1e-3, 1e-3) {
+        if twins(model, &best.refined.pose, &other.refined.pose, 1e-3, 1e-3)
+            || rivals
+                .iter()
+                .any(|r| twins(model, &r.refined.pose, &other.refined.pose, 1e-3, 1e-3))
+        {
             continue;
         }
-        let rot = (0..model.symmetries.len())
-            .map(|i| {
-                let s = &model.symmetries[i];
-                let c = register::compose(&other.refined.pose, &s.rotation, &s.translation);
-                rotation_angle(&c.rotation, &best.refined.pose.rotation)
-            })
-            .fold(f64::MAX, f64::min);
-        let dt = (other.refined.pose.translation.norm() - best.refined.pose.translation.norm())
-            .abs()
-            / best.refined.pose.translation.norm().max(1e-9);
-        if rot > params.ambiguity_rotation || dt > params.ambiguity_translation {
+        let (rot, dt) = nearest_twin_distance(model, &other.refined.pose, &best.refined.pose);
+        if rot > params.max_rotation_sigma || dt > params.max_translation_sigma {
             return Err(EstimateError::Unreliable {
                 detail: format!(
-                    "two different poses fit the lines (χ² {:.1} and {:.1}, {:.1}° apart)",
+                    "two different poses fit the lines (χ² {:.1} and {:.1}, {:.1}° and {:.2} % \
+                     apart, more than the tolerance {:.1}° / {:.2} %)",
                     best.refined.chi2,
                     other.refined.chi2,
-                    rot.to_degrees()
+                    rot.to_degrees(),
+                    100.0 * dt,
+                    params.max_rotation_sigma.to_degrees(),
+                    100.0 * params.max_translation_sigma
                 ),
             });
         }
+        rivals.push(other);
     }
-    let chosen = choose_twin(&model, &det.lines, best, target, params);
-    let covariance = refine::pose_covariance(
-        &best.problem,
-        &model,
-        &best.refined.pose,
-        &params.covariance,
-    )
-    .ok_or_else(|| EstimateError::Solver {
-        detail: "the pose covariance could not be propagated from the lines".into(),
-    })?;
-    let covariance = twin_covariance(&best.refined.pose, &chosen.0, &covariance.covariance);
-    gate(&model, best, &chosen.0, &covariance, params)?;
-    Ok(build_estimate(
-        &model,
-        target,
-        &det.lines,
-        &chosen,
-        &covariance,
-    ))
+    // Among the best and its rivals, the pattern's rule picks (each as its chosen twin).
+    let mut options: Vec<(&Candidate, (PlanarPose, Vec<(usize, usize)>))> = std::iter::once(best)
+        .chain(rivals.iter().copied())
+        .map(|c| (c, choose_twin(model, lines, c, target, params)))
+        .collect();
+    let key = |p: &PlanarPose| (p.rotation[(2, 2)] > 0.0, p.rotation[(1, 1)]);
+    let pick = (0..options.len())
+        .max_by(|&a, &b| {
+            let (ka, kb) = (key(&options[a].1.0), key(&options[b].1.0));
+            ka.0.cmp(&kb.0).then(ka.1.total_cmp(&kb.1))
+        })
+        .unwrap_or(0);
+    let (cand, chosen) = options.swap_remove(pick);
+    let covariance =
+        refine::pose_covariance(&cand.problem, model, &cand.refined.pose, &params.covariance)
+            .ok_or_else(|| EstimateError::Solver {
+                detail: "the pose covariance could not be propagated from the lines".into(),
+            })?;
+    let mut covariance = twin_covariance(&cand.refined.pose, &chosen.0, &covariance.covariance);
+    // Widen to cover the other poses that fit: add δ δᵀ for each (its nearest twin).
+    for (_, other) in &options {
+        let twin = nearest_twin_pose(model, &other.0, &chosen.0);
+        let delta = refine::pose_difference(&twin, &chosen.0);
+        covariance += delta * delta.transpose();
+    }
+    gate(model, cand, &chosen.0, &covariance, params)?;
+    Ok(build_estimate(model, target, lines, &chosen, &covariance))
+}
+
+/// The symmetric twin of `pose` nearest `reference` in rotation.
+fn nearest_twin_pose(
+    model: &PatternModel,
+    pose: &PlanarPose,
+    reference: &PlanarPose,
+) -> PlanarPose {
+    model
+        .symmetries
+        .iter()
+        .map(|s| register::compose(pose, &s.rotation, &s.translation))
+        .min_by(|a, b| {
+            rotation_angle(&a.rotation, &reference.rotation)
+                .total_cmp(&rotation_angle(&b.rotation, &reference.rotation))
+        })
+        .unwrap_or(*pose)
+}
+
+/// Rotation angle and relative translation distance from `reference` to the nearest twin of
+/// `pose`.
+fn nearest_twin_distance(
+    model: &PatternModel,
+    pose: &PlanarPose,
+    reference: &PlanarPose,
+) -> (f64, f64) {
+    let twin = nearest_twin_pose(model, pose, reference);
+    let rot = rotation_angle(&twin.rotation, &reference.rotation);
+    let dt =
+        (twin.translation - reference.translation).norm() / reference.translation.norm().max(1e-9);
+    (rot, dt)
 }
 
 /// The covariance of `twin = best ∘ S` from that of `best` (left increments `(ω, δt)` of
@@ -524,5 +664,6 @@ fn build_estimate(
         lines: image_lines,
         reprojection_rms_px,
         covariance: Some(*covariance),
+        partial: None,
     }
 }

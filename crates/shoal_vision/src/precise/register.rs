@@ -15,6 +15,7 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::ippe::{self, PlanarPose};
 use super::model::{PatternModel, permutations};
+use super::p3l;
 use super::refine::{self, Pinhole, Problem, Refined};
 use super::ridge::BeamLine;
 
@@ -181,7 +182,36 @@ fn initial_poses(
         .collect()
 }
 
-/// All refined, physical candidates, best χ² first.
+/// The interpretation plane of an image line (pixels, `n · p = d`): its normal in the camera
+/// frame, the homogeneous line in normalised coordinates.
+#[must_use]
+pub fn interpretation_normal(k: &Pinhole, l: &BeamLine) -> Vector3<f64> {
+    Vector3::new(
+        l.normal.x * k.fx,
+        l.normal.y * k.fy,
+        l.normal.x * k.cx + l.normal.y * k.cy - l.d,
+    )
+}
+
+/// P3L initial poses for an assignment of three lines ([`super::p3l`]).
+fn p3l_poses(
+    k: &Pinhole,
+    model: &PatternModel,
+    lines: &[BeamLine],
+    assign: &[(usize, usize)],
+) -> Vec<PlanarPose> {
+    if assign.len() != 3 {
+        return Vec::new();
+    }
+    let normals: [Vector3<f64>; 3] =
+        std::array::from_fn(|i| interpretation_normal(k, &lines[assign[i].0]));
+    let origins: [Vector3<f64>; 3] = std::array::from_fn(|i| model.origins[assign[i].1]);
+    let dirs: [Vector3<f64>; 3] = std::array::from_fn(|i| model.directions[assign[i].1]);
+    p3l::solve(&normals, &origins, &dirs)
+}
+
+/// All refined, physical candidates from the strongest lines taken four at a time (or, for
+/// larger patterns, up to six), best χ² first.
 #[must_use]
 pub fn candidates(
     k: &Pinhole,
@@ -189,10 +219,24 @@ pub fn candidates(
     lines: &[BeamLine],
     params: &RegisterParams,
 ) -> Vec<Candidate> {
+    let use_lines = lines.len().min(params.max_lines);
+    let m = use_lines.min(model.origins.len()).min(6);
+    candidates_of(k, model, lines, params, m)
+}
+
+/// All refined, physical candidates from `m` of the strongest lines, best χ² first. With
+/// `m = 3` the initial poses come from P3L ([`super::p3l`]) instead of IPPE on the crossings.
+#[must_use]
+pub fn candidates_of(
+    k: &Pinhole,
+    model: &PatternModel,
+    lines: &[BeamLine],
+    params: &RegisterParams,
+    m: usize,
+) -> Vec<Candidate> {
     let n_lasers = model.origins.len();
     let use_lines = lines.len().min(params.max_lines);
-    let m = use_lines.min(n_lasers).min(6);
-    if m < 2 {
+    if m < 3 || m > use_lines.min(n_lasers) {
         return Vec::new();
     }
     let mut seen = HashSet::new();
@@ -213,7 +257,12 @@ pub fn candidates(
                 let Some(problem) = Problem::new(*k, model, lines, &assign) else {
                     continue;
                 };
-                for pose in initial_poses(k, model, lines, &assign) {
+                let starts = if m == 3 {
+                    p3l_poses(k, model, lines, &assign)
+                } else {
+                    initial_poses(k, model, lines, &assign)
+                };
+                for pose in starts {
                     if !physical(k, model, lines, &assign, &pose, params) {
                         continue;
                     }
@@ -226,7 +275,14 @@ pub fn candidates(
     }
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut out: Vec<Candidate> = Vec::new();
-    for (_, assign, pose) in scored.into_iter().take(params.refine_best) {
+    // Three lines have no redundancy: every solution fits exactly, so keep them all for the
+    // refinement and the physical test to sort out.
+    let keep = if m == 3 {
+        params.refine_best * 4
+    } else {
+        params.refine_best
+    };
+    for (_, assign, pose) in scored.into_iter().take(keep) {
         let Some(problem) = Problem::new(*k, model, lines, &assign) else {
             continue;
         };
