@@ -33,13 +33,17 @@ use rayon::prelude::*;
 use shoal_vision::precise::{PreciseParams, estimate_with};
 use shoal_vision::{Estimate, EstimateError};
 
+/// An answered frame: translation error (share of the range), rotation error (rad), NEES and its
+/// degrees of freedom, whether position-only, beams used.
+type Answer = (f64, f64, Option<(f64, usize)>, bool, usize);
+
 /// What came of one frame.
 #[derive(Debug, Clone)]
 struct Outcome {
     label: String,
     /// Counts towards the success rate (dimmest visible beam SNR ≥ 8; all drawn frames).
     eligible: bool,
-    result: Result<(f64, f64, Option<(f64, usize)>, bool, usize), String>,
+    result: Result<Answer, String>,
 }
 
 fn judge(

@@ -209,7 +209,7 @@ pub fn draw_segment(
     amp: &dyn Fn(f64) -> f64,
 ) {
     let len = (b - a).norm();
-    if !(len > 1e-9) {
+    if len.is_nan() || len <= 1e-9 {
         return;
     }
     let dir = (b - a) / len;
@@ -236,48 +236,45 @@ pub fn draw_segment(
         }
         for x in cs..=ce {
             let p = Vector2::new(x as f64, y as f64);
-            let value = match profile {
-                Profile::AntiAliased => {
-                    let mut cover = 0.0;
-                    for sy in 0..4 {
-                        for sx in 0..4 {
-                            let q = p + Vector2::new(
-                                (f64::from(sx) - 1.5) / 4.0,
-                                (f64::from(sy) - 1.5) / 4.0,
-                            );
-                            let t = (q - a).dot(&dir);
-                            if (0.0..=len).contains(&t) && (q - a).dot(&n).abs() <= w / 2.0 {
-                                cover += 1.0 / 16.0;
-                            }
+            let value = if profile == Profile::AntiAliased {
+                let mut cover = 0.0;
+                for sy in 0..4 {
+                    for sx in 0..4 {
+                        let q = p + Vector2::new(
+                            (f64::from(sx) - 1.5) / 4.0,
+                            (f64::from(sy) - 1.5) / 4.0,
+                        );
+                        let t = (q - a).dot(&dir);
+                        if (0.0..=len).contains(&t) && (q - a).dot(&n).abs() <= w / 2.0 {
+                            cover += 1.0 / 16.0;
                         }
                     }
-                    if cover == 0.0 {
-                        continue;
-                    }
-                    cover * amp(((p - a).dot(&dir) / len).clamp(0.0, 1.0))
                 }
-                _ => {
-                    let t = (p - a).dot(&dir);
-                    if !(0.0..=len).contains(&t) {
-                        continue;
-                    }
-                    let d = (p - a).dot(&n);
-                    let shape = match profile {
-                        Profile::Box => {
-                            if d.abs() <= w / 2.0 {
-                                1.0
-                            } else {
-                                0.0
-                            }
+                if cover == 0.0 {
+                    continue;
+                }
+                cover * amp(((p - a).dot(&dir) / len).clamp(0.0, 1.0))
+            } else {
+                let t = (p - a).dot(&dir);
+                if !(0.0..=len).contains(&t) {
+                    continue;
+                }
+                let d = (p - a).dot(&n);
+                let shape = match profile {
+                    Profile::Box => {
+                        if d.abs() <= w / 2.0 {
+                            1.0
+                        } else {
+                            0.0
                         }
-                        Profile::Gaussian => (-d * d / (2.0 * sigma * sigma)).exp(),
-                        _ => 1.0 / (1.0 + (2.0 * d / w).powi(2)),
-                    };
-                    if shape == 0.0 {
-                        continue;
                     }
-                    shape * amp(t / len)
+                    Profile::Gaussian => (-d * d / (2.0 * sigma * sigma)).exp(),
+                    _ => 1.0 / (1.0 + (2.0 * d / w).powi(2)),
+                };
+                if shape == 0.0 {
+                    continue;
                 }
+                shape * amp(t / len)
             };
             buf[(y as usize) * width as usize + x as usize] += value as f32;
         }
@@ -424,7 +421,7 @@ pub fn physical_frame_on(
     camera: Option<Cam>,
 ) -> PhysicalFrame {
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ (index as u64).wrapping_mul(0x9E37));
-    let wide = index % 2 == 0;
+    let wide = index.is_multiple_of(2);
     let cam = camera.unwrap_or(if wide { WIDE_CAM } else { NARROW_CAM });
     let range = if wide {
         rng.random_range(3.0..6.0)
