@@ -135,18 +135,24 @@ fn assert_near_truth(v: &serde_json::Value) {
     assert!(v["elapsed_ms"].as_f64().unwrap() >= 0.0);
 }
 
+/// The drawn coverage `cover` (1920×1080, from [`draw`]) as blue beams for 450 nm (the sensor's blue channel, a little
+/// green).
+fn blue_frame(cover: &[f32]) -> image::RgbImage {
+    let (w, h) = (1920u32, 1080u32);
+    image::RgbImage::from_fn(w, h, |x, y| {
+        let c = cover[(y * w + x) as usize];
+        image::Rgb([0, (c * 30.0) as u8, (c * 255.0) as u8])
+    })
+}
+
 #[test]
 fn estimates_every_encoding_and_reports_each_image() {
     let d = dir();
     let frame = d.join("frame.toml");
     std::fs::write(&frame, FRAME).unwrap();
-    let cover = draw();
     let (w, h) = (1920u32, 1080u32);
-    // Blue beams for 450 nm (the sensor's blue channel, a little green).
-    let rgb = image::RgbImage::from_fn(w, h, |x, y| {
-        let c = cover[(y * w + x) as usize];
-        image::Rgb([0, (c * 30.0) as u8, (c * 255.0) as u8])
-    });
+    let cover = draw();
+    let rgb = blue_frame(&cover);
     let paths = [
         "rgb.png",
         "grey.png",
@@ -267,12 +273,8 @@ fn overlay_and_tolerance_flags() {
     std::fs::create_dir_all(&d).unwrap();
     let frame = d.join("frame.toml");
     std::fs::write(&frame, FRAME).unwrap();
-    let cover = draw();
     let (w, h) = (1920u32, 1080u32);
-    let rgb = image::RgbImage::from_fn(w, h, |x, y| {
-        let c = cover[(y * w + x) as usize];
-        image::Rgb([0, (c * 30.0) as u8, (c * 255.0) as u8])
-    });
+    let rgb = blue_frame(&draw());
     let beams = d.join("beams.png");
     rgb.save(&beams).unwrap();
     let empty = d.join("empty.png");
