@@ -184,6 +184,7 @@ pub fn run_with(
             "control": timing.control_s,
         },
         "vehicles": verdict.vehicles,
+        "navigation": verdict.navigation,
     });
     let summary_path = super::run_openloop::write_summary(out, &summary)?;
     let _ = write!(

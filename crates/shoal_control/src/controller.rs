@@ -12,12 +12,14 @@ use crate::filter::TrackOutput;
 use crate::mode::Mode;
 use crate::nav::Navigation;
 
-/// Contact information from the physics, for docking.
+/// Events from the vehicle's own sensors, for docking.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ControlEvents {
-    /// The hull touches something (e.g. the station's funnel rim) this step.
+    /// The vehicle's IMU sensed a contact this step (a deceleration spike above its threshold):
+    /// it does not say what was hit.
     pub contact: bool,
-    /// The station's capture sensor reports the vehicle latched.
+    /// The station's latch sensor reports the vehicle latched, as the vehicle last learnt it
+    /// over the docking link.
     pub captured: bool,
 }
 

@@ -60,6 +60,7 @@
 //!
 //! Modules:
 //! - [`nav`]: the vehicle's own navigation solution.
+//! - [`onboard`]: one vehicle's filters and controller stepped on its sensors' [`Senses`] only.
 //! - [`pid`]: PID with derivative on measurement, output limits and anti-windup.
 //! - [`filter`]: the relative-pose error-state EKF with gating, delay handling and track state.
 //! - [`guidance`]: waypoints, lawnmower patterns, (integral) line-of-sight path following
@@ -84,6 +85,7 @@ pub mod guidance;
 pub mod leader;
 pub mod mode;
 pub mod nav;
+pub mod onboard;
 pub mod pid;
 pub mod safety;
 
@@ -95,7 +97,7 @@ pub use autopilot::{
 pub use controller::{
     ControlEvents, ControlInput, ControlOutput, ControlStatus, Controller, StatusErrors,
 };
-pub use docking::{DockingController, DockingGeometry, DockingParams};
+pub use docking::{DockingController, DockingGeometry, DockingParams, TransitPlan};
 pub use filter::{
     FilterGeometry, FilterParams, MeasurementOutcome, PoseMeasurement, RelativePoseFilter,
     TrackEvent, TrackOutput, TrackState,
@@ -108,6 +110,7 @@ pub use guidance::{LawnmowerParams, LosGuidance, LosOutput, LosParams, Waypoint,
 pub use leader::{LeaderController, LeaderParams, MissionEndAction};
 pub use mode::{DockingPhase, Mode};
 pub use nav::Navigation;
+pub use onboard::{Onboard, OnboardStep, Senses};
 pub use pid::{Pid, PidParams};
 pub use safety::{LostTrackParams, LostTrackSupervisor, SafetyMode, SeparationGuard};
 

@@ -10,13 +10,16 @@
 //! One room per concern, in the order [`Sim::step`] visits them:
 //! - `build`: the sim from a world (role → controller parameters, lost-track overrides);
 //! - `cameras`: frames due, region-of-interest readout, render + estimate, booking a frame;
-//! - `brain`: each vehicle's navigation, filters, controller and actuation;
+//! - `sensors`: each vehicle's navigation sensors and dead reckoning, sensed contact, the
+//!   station's latch, and the estimates whose latency passed: the vehicle's `Senses`;
+//! - `brain`: each vehicle's onboard side (filters, controller) on its `Senses`, and actuation;
 //! - `metrics`: the truth metrics (formation and docking) and the stop rule;
 //! - `recording`: the rows of `trajectory.csv` and what the [`Recorder`] is told.
 //!
-//! Truth (poses of the station and of other vehicles) is used only to render images, to report
-//! to the [`Recorder`] and to compute the metrics; controllers and filters see the estimator's
-//! output and their own navigation (the vehicle's own state with optional seeded sensor noise).
+//! Truth (the physics state) is read only by the sensors stage (`sensors`: navigation sensors,
+//! IMU contact, the station's latch; `cameras`: rendering), by the recorder and by the metrics.
+//! Controllers and filters live in `shoal_control`'s [`Onboard`](shoal_control::Onboard), which
+//! cannot name the physics, and receive one [`Senses`](shoal_control::Senses) per step.
 //!
 //! Determinism: the physics is sequential; cameras due on the same step render in parallel, each
 //! with its own noise seed derived from (world seed, vehicle, frame number), and results are
@@ -27,6 +30,7 @@ mod build;
 mod cameras;
 mod metrics;
 mod recording;
+mod sensors;
 
 use std::time::Instant;
 
@@ -42,6 +46,7 @@ use brain::{Brain, Watched};
 pub use build::{Built, build_dynamics, fin_geometry};
 pub use metrics::{DockingMetrics, FormationMetrics, LinkMetrics};
 pub use recording::{ExtraColumns, VehicleRow};
+pub use sensors::{NavDrift, NavDriftMetrics};
 
 /// Why a simulation could not be built or stepped.
 #[derive(Debug, thiserror::Error)]
@@ -74,6 +79,8 @@ pub struct Timing {
 struct SimVehicle {
     id: VehicleId,
     hull: HullParams,
+    /// The sensors stage's state for this vehicle (navigation sensors, filter, latch).
+    sensors: sensors::VehicleSensors,
     brain: Option<Brain>,
     frame_every: Option<u64>,
     frame_count: u64,
@@ -186,8 +193,50 @@ impl<'w> Sim<'w> {
                 message: "the vehicle runs open loop; give it a role (leader, follower, docking) in the world file".into(),
             });
         };
-        brain.controller = controller;
+        brain.onboard.set_controller(controller);
         Ok(())
+    }
+
+    /// The closed-loop vehicle `name`'s brain, or an error naming the vehicle.
+    fn brain_mut(&mut self, name: &str) -> Result<&mut Brain, SimError> {
+        let k = self.world.vehicles.iter().position(|v| v.name == name);
+        k.and_then(|k| self.vehicles[k].brain.as_mut())
+            .ok_or_else(|| SimError::Control {
+                vehicle: name.to_string(),
+                message: "no closed-loop vehicle of that name (give it a role in the world file)"
+                    .into(),
+            })
+    }
+
+    /// Keep every [`Senses`](shoal_control::Senses) handed to vehicle `name`'s onboard side,
+    /// for [`Sim::tapped_senses`].
+    pub fn tap_senses(&mut self, name: &str) -> Result<(), SimError> {
+        self.brain_mut(name)?.tap = Some(Vec::new());
+        Ok(())
+    }
+
+    /// The `Senses` kept since [`Sim::tap_senses`], one per control step.
+    pub fn tapped_senses(&mut self, name: &str) -> Result<Vec<shoal_control::Senses>, SimError> {
+        Ok(self.brain_mut(name)?.tap.take().unwrap_or_default())
+    }
+
+    /// Hand vehicle `name`'s onboard side these recorded `Senses`, one per control step, instead
+    /// of what its sensors report (replaying a sensor log; the physics still runs on the
+    /// commands). The run stops with an error when they run out.
+    pub fn replay_senses(
+        &mut self,
+        name: &str,
+        senses: Vec<shoal_control::Senses>,
+    ) -> Result<(), SimError> {
+        self.brain_mut(name)?.replay = Some(senses.into());
+        Ok(())
+    }
+
+    /// The command vehicle `name`'s controller gave at the last step.
+    #[must_use]
+    pub fn last_command(&self, name: &str) -> Option<&shoal_control::ControlCommand> {
+        let k = self.world.vehicles.iter().position(|v| v.name == name)?;
+        self.vehicles[k].brain.as_ref()?.command.as_ref()
     }
 
     /// The world this loop runs.

@@ -32,6 +32,9 @@ pub struct RunSummary {
     /// keeps, `amplification` for the band `min_amplification` … `max_amplification`): whether every vehicle and link it applies to met it. A goal whose figure could
     /// not be measured (the vehicle never reached the mouth, a link has no samples) is not met.
     pub goals: BTreeMap<String, bool>,
+    /// Each vehicle's navigation drift (the onboard solution against the truth), one JSON object
+    /// each (written as `navigation` in `summary.json`).
+    pub navigation: Vec<serde_json::Value>,
 }
 
 impl RunSummary {
@@ -74,6 +77,7 @@ impl crate::Sim<'_> {
             vehicles: Vec::new(),
             lines: Vec::new(),
             goals: BTreeMap::new(),
+            navigation: Vec::new(),
         };
         if docking.is_empty() && self.formation_metrics().is_empty() {
             s.success = false;
@@ -160,7 +164,40 @@ impl crate::Sim<'_> {
             ));
         }
         self.formation_summary(&mut s);
+        self.navigation_summary(&mut s);
         Ok(s)
+    }
+
+    /// Each vehicle's navigation drift: `navigation` entries, and `nav_drift_final_m`,
+    /// `nav_drift_max_m`, `nav_drift_max_percent` among the metrics (the first vehicle under
+    /// plain names, the others prefixed with their name).
+    fn navigation_summary(&self, s: &mut RunSummary) {
+        for (i, d) in self.navigation_drift().iter().enumerate() {
+            let prefix = if i == 0 {
+                String::new()
+            } else {
+                format!("{}.", d.vehicle)
+            };
+            s.metrics
+                .insert(format!("{prefix}nav_drift_final_m"), d.final_drift_m);
+            s.metrics
+                .insert(format!("{prefix}nav_drift_max_m"), d.max_drift_m);
+            if let Some(p) = d.max_drift_percent {
+                s.metrics
+                    .insert(format!("{prefix}nav_drift_max_percent"), p);
+            }
+            s.navigation.push(serde_json::json!({
+                "name": d.vehicle,
+                "class": d.class,
+                "distance_m": d.distance_m,
+                "final_error_m": d.final_error_m,
+                "final_drift_m": d.final_drift_m,
+                "final_drift_percent": d.final_drift_percent,
+                "max_drift_m": d.max_drift_m,
+                "max_drift_percent": d.max_drift_percent,
+                "claimed_drift_percent": d.claimed_drift_percent,
+            }));
+        }
     }
 }
 

@@ -190,6 +190,11 @@ fn docking_turbid() {
     do_nothing_fails_every_goal("docking_turbid.toml");
 }
 
+#[test]
+fn docking_drift() {
+    do_nothing_fails_every_goal("docking_drift.toml");
+}
+
 /// Every world in `worlds/` with a follower or a docking vehicle has its test above.
 #[test]
 fn every_closed_loop_world_is_listed() {
@@ -198,6 +203,7 @@ fn every_closed_loop_world_is_listed() {
         "docking_coastal.toml",
         "docking_lauv.toml",
         "docking_turbid.toml",
+        "docking_drift.toml",
         "formation_line3.toml",
         "formation_diamond4.toml",
         "degraded.toml",

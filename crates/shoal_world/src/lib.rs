@@ -7,6 +7,7 @@ pub mod diag;
 pub mod frame;
 pub mod monte_carlo;
 pub mod mounts;
+pub mod navigation;
 pub mod roles;
 pub mod vehicle;
 pub mod world;

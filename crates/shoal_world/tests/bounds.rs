@@ -256,9 +256,12 @@ fn cases() -> Vec<Case> {
         case(
             DOCK,
             World,
-            &[("heading_sigma_deg = 0.2", "heading_sigma_deg = 1e3")],
-            "vehicles[0].navigation.heading_sigma_deg",
-            "outside 0 … 180",
+            &[(
+                "[vehicles.commands]",
+                "[vehicles.navigation.ahrs]\nheading_sigma_deg = 1e3\n[vehicles.commands]",
+            )],
+            "vehicles[0].navigation.ahrs.heading_sigma_deg",
+            "beyond the limit of 180",
         ),
         case(
             DOCK,

@@ -33,6 +33,15 @@ impl DockingController {
         match self.phase {
             DockingPhase::Searching
                 if !self.seen
+                    && let Some(plan) = p.transit
+                    && self
+                        .transit_arrived
+                        .is_none_or(|t0| input.t - t0 < plan.along_axis_s) =>
+            {
+                self.transit_demand(input.t, nav, &plan)
+            }
+            DockingPhase::Searching
+                if !self.seen
                     && !self.autopilot.is_holonomic()
                     && input.t - self.phase_t > p.search_sweep_after_s =>
             {
@@ -179,6 +188,39 @@ impl DockingController {
             speed,
             heading,
             depth: g.depth_demand,
+        }
+    }
+
+    /// The transit leg (see [`TransitPlan`](super::TransitPlan)): to the waypoint on the own
+    /// navigation, then along the entry heading; the sweep that may follow is centred on it.
+    fn transit_demand(&mut self, t: f64, nav: &Navigation, plan: &super::TransitPlan) -> Demand {
+        let d = plan.waypoint_nav - nav.position;
+        if self.transit_arrived.is_none() && d.xy().norm() <= plan.arrive_radius {
+            self.transit_arrived = Some(t);
+            self.sweep = Some((
+                plan.entry_heading,
+                1.0,
+                self.params.search_sweep,
+                plan.waypoint_nav.z,
+            ));
+        }
+        let heading = if self.transit_arrived.is_some() {
+            plan.entry_heading
+        } else {
+            d.y.atan2(d.x)
+        };
+        let speed = if self.transit_arrived.is_some() {
+            self.params
+                .lost
+                .min_speed
+                .max(self.params.lost.search_speed)
+        } else {
+            plan.speed
+        };
+        Demand::Course {
+            speed,
+            heading,
+            depth: plan.waypoint_nav.z,
         }
     }
 

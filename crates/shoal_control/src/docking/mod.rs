@@ -11,6 +11,9 @@
 //!
 //! State machine ([`DockingPhase`]):
 //! - `Searching`: no confirmed track yet → the lost-track behaviour; → `Approach` on `Tracking`.
+//!   With a [`TransitPlan`], before the station is first seen the vehicle flies on its own
+//!   navigation to the plan's point on the station's axis, then along the axis for
+//!   `along_axis_s`, then sweeps; navigation drift makes it arrive off the axis.
 //! - `Approach`: LOS on the axis at `approach_speed`, the heading kept within
 //!   `max_bearing_to_station` of the bearing to the mouth so the lights stay in view;
 //!   → `Align` when `d ≤ align_distance`.
@@ -22,11 +25,12 @@
 //! - `Homing`: LOS at `homing_speed` with the short `homing_lookahead`; abort when the approach
 //!   leaves the cone, `l > max(mouth_radius, d · tan(cone_half_angle))`, unless the course over
 //!   ground brings the capture point back within `mouth_radius` at the mouth.
-//! - `Captured`: the sim's capture flag; the controller stops.
+//! - `Captured`: the station's latch, learnt over the docking link; the controller stops.
 //! - Abort conditions in `Approach`/`Align`/`Homing`: the track is `Lost` or older than
 //!   `abort_stale_s` (except within `blind_distance` of the mouth in `Homing`, where the camera is
 //!   too close to see the pattern and the prediction is used for up to `terminal_coast_s`); a
-//!   contact without capture (a rim strike).
+//!   contact without capture: the IMU sensed a contact and the station's latch has not been
+//!   reported `latch_wait_s` later (a rim strike; the IMU cannot tell the rim from the cone).
 //! - `BackOff`: get back to the standoff distance `standoff_distance` on the axis (the mouth
 //!   and axis are frozen in the navigation frame at the abort, so this works without a track).
 //!   A torpedo vehicle cannot stop or back up in the few metres left (going astern at 0.5 m/s
@@ -58,7 +62,7 @@ mod tests;
 mod transitions;
 
 pub use geometry::DockingGeometry;
-pub use params::DockingParams;
+pub use params::{DockingParams, TransitPlan};
 
 pub use crate::mode::DockingPhase;
 
@@ -104,6 +108,10 @@ pub struct DockingController {
     brake_on_loop: bool,
     /// Since when a torpedo vehicle asked to go ahead has not moved (stall recovery), s.
     stalled_since: Option<f64>,
+    /// When the IMU sensed the first contact of this phase, s (a latch is awaited).
+    contact_since: Option<f64>,
+    /// When the transit's waypoint was reached, s.
+    transit_arrived: Option<f64>,
     /// Going astern out of a stall until this time, s, on this heading, rad.
     astern: Option<(f64, f64)>,
     /// Re-orienting with the mouth inside the turning circle: the heading held while opening
@@ -132,6 +140,8 @@ impl DockingController {
             seen: false,
             brake_on_loop: false,
             stalled_since: None,
+            contact_since: None,
+            transit_arrived: None,
             astern: None,
             opening: None,
         })

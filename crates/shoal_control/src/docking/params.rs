@@ -78,6 +78,11 @@ pub struct DockingParams {
     pub mouth_radius: f64,
     /// Abort when the track is older than this outside the blind zone, s (default 1.0).
     pub abort_stale_s: f64,
+    /// After the IMU senses a contact, wait this long for the station's latch before calling it
+    /// a rim strike and aborting, s (default 2.0: the nose reaches the cradle ≈ 1 s after the
+    /// first touch of the cone at homing speed, then 0.2 s of latch debounce and 0.5 s over the
+    /// docking link). The IMU cannot tell the rim from the cone.
+    pub latch_wait_s: f64,
     /// Inside this `d` the camera is expected to lose the lights (too close to see the whole
     /// pattern) and homing coasts on the prediction, m (REMUS default 2.0, BlueROV2 1.2; set it a
     /// little beyond where the estimator stops working).
@@ -135,6 +140,39 @@ pub struct DockingParams {
     pub reacquire_timeout_s: f64,
     /// Behaviour while the station is not (yet) seen.
     pub lost: LostTrackParams,
+    /// A transit on the vehicle's own navigation to the station's axis before it has seen the
+    /// station (`None`: search from where it starts).
+    pub transit: Option<TransitPlan>,
+}
+
+/// The transit leg of a docking mission: fly on the vehicle's own navigation to a point on the
+/// station's axis (from the station's surveyed position), then along the axis towards the mouth
+/// until the lights are seen. The navigation's drift is what the vision must then correct.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TransitPlan {
+    /// The point to reach, navigation frame (NED), m.
+    pub waypoint_nav: Vector3<f64>,
+    /// Heading into the station along its axis, rad.
+    pub entry_heading: f64,
+    /// Transit speed, m/s (default 1.5, the REMUS 100's cruise).
+    pub speed: f64,
+    /// The waypoint counts as reached within this horizontal distance, m (default 3).
+    pub arrive_radius: f64,
+    /// After the waypoint, fly the entry heading this long before sweeping for the lights, s
+    /// (default 30: long enough to close 15 m at the search speed).
+    pub along_axis_s: f64,
+}
+
+impl Default for TransitPlan {
+    fn default() -> Self {
+        Self {
+            waypoint_nav: Vector3::zeros(),
+            entry_heading: 0.0,
+            speed: 1.5,
+            arrive_radius: 3.0,
+            along_axis_s: 30.0,
+        }
+    }
 }
 
 impl DockingParams {
@@ -167,6 +205,7 @@ impl DockingParams {
             cone_half_angle: 15f64.to_radians(),
             mouth_radius: 0.4,
             abort_stale_s: 1.0,
+            latch_wait_s: 2.0,
             blind_distance: 2.0,
             terminal_coast_s: 4.0,
             standoff_distance: 12.0,
@@ -186,6 +225,7 @@ impl DockingParams {
             max_retries: 3,
             reacquire_timeout_s: 60.0,
             lost: LostTrackParams::torpedo(),
+            transit: None,
         }
     }
 
@@ -211,6 +251,16 @@ impl DockingParams {
     }
 
     pub fn validate(&self) -> Result<(), ControlError> {
+        if let Some(t) = &self.transit {
+            if !t.waypoint_nav.iter().all(|x| x.is_finite()) || !t.entry_heading.is_finite() {
+                return Err(ControlError::NonFinite {
+                    what: "docking.transit waypoint or entry heading".into(),
+                });
+            }
+            check_range("docking.transit.speed", t.speed, 0.05, 10.0)?;
+            check_range("docking.transit.arrive_radius", t.arrive_radius, 0.1, 1e3)?;
+            check_range("docking.transit.along_axis_s", t.along_axis_s, 0.0, 1e4)?;
+        }
         if self.axis_in_station.norm() < 1e-9 || !self.axis_in_station.iter().all(|x| x.is_finite())
         {
             return Err(ControlError::Invalid {
@@ -237,6 +287,7 @@ impl DockingParams {
             ("docking.homing_heading", self.homing_heading),
             ("docking.mouth_radius", self.mouth_radius),
             ("docking.abort_stale_s", self.abort_stale_s),
+            ("docking.latch_wait_s", self.latch_wait_s),
             ("docking.standoff_distance", self.standoff_distance),
             ("docking.standoff_radius", self.standoff_radius),
             ("docking.backoff_speed", self.backoff_speed),

@@ -10,6 +10,8 @@ use shoal_math::Pose;
 use shoal_math::wrap_pi;
 
 const MOUTH_RADIUS: f64 = 0.4;
+/// Width of the station's face outside the mouth in the test world (its rim), m.
+const RIM_WIDTH: f64 = 1.0;
 
 /// Result of a docking run.
 struct Run {
@@ -19,12 +21,14 @@ struct Run {
     final_command: Option<ControlCommand>,
     /// Every status note, in order.
     notes: Vec<String>,
+    /// Steps on which the test world reported a rim contact.
+    contacts: u32,
 }
 
 /// A docking run on the kinematic torpedo model: station at (0, 0, 5) with its axis north, the
 /// vehicle `start` with heading `yaw`. The test world reports capture when the nose crosses
-/// the mouth plane within the mouth radius, and contact (a rim strike) when it crosses
-/// outside it. `occluded(t)` hides the lights; `bias` shifts every estimate sideways in the
+/// the mouth plane within the mouth radius, and contact (a rim strike) when it would cross
+/// the rim, a ring `RIM_WIDTH` wide outside it: the rim then holds the vehicle where it was. `occluded(t)` hides the lights; `bias` shifts every estimate sideways in the
 /// camera frame (m).
 fn run(
     start: Vehicle,
@@ -52,6 +56,7 @@ fn run(
     let mut contact = false;
     let mut final_command = None;
     let mut notes = Vec::new();
+    let mut contacts = 0;
     for k in 0..(seconds / dt) as usize {
         let t = k as f64 * dt;
         let nav = v.nav();
@@ -73,6 +78,7 @@ fn run(
         if captured || c.phase() == DockingPhase::Failed {
             break;
         }
+        let before = v.clone();
         v.step(&out.command, dt);
         // The test world's capture sensor and rim.
         let nose = v.pose() * nalgebra::Point3::from(params.capture_point_in_body);
@@ -82,7 +88,15 @@ fn run(
             at_mouth = Some((lateral, wrap_pi(v.yaw() - std::f64::consts::PI)));
         }
         captured = crossed && lateral <= MOUTH_RADIUS;
-        contact = crossed && lateral > MOUTH_RADIUS;
+        contact = crossed && lateral > MOUTH_RADIUS && lateral < MOUTH_RADIUS + RIM_WIDTH;
+        if contact {
+            contacts += 1;
+            // The rim is solid: the vehicle's nose stays where it struck it (it may turn away).
+            if let (Vehicle::T(now), Vehicle::T(was)) = (&mut v, &before) {
+                now.pos = was.pos;
+                now.u = now.u.min(0.0);
+            }
+        }
         if nose.x > 0.5 {
             at_mouth = None;
         }
@@ -92,6 +106,7 @@ fn run(
         at_mouth,
         final_command,
         notes,
+        contacts,
     }
 }
 
@@ -236,7 +251,14 @@ fn gives_up_after_max_retries() {
         .filter(|n| n.contains("→ docking_backoff") || n.contains("→ docking_failed"))
         .collect::<Vec<_>>();
     assert_eq!(aborts.len(), 3, "{:?}", r.notes);
-    assert!(aborts[0].contains("contact without capture"), "{aborts:?}");
+    // Held at the rim, the camera is too close to see the lights: the track goes stale before
+    // the latch is overdue, and either ends the attempt.
+    assert!(
+        aborts[0].contains("contact without capture")
+            || aborts[0].contains("station estimate lost"),
+        "{aborts:?}"
+    );
+    assert!(r.contacts > 0, "the first attempt struck the rim");
     assert!(
         !aborts.iter().any(|n| n.contains("not re-acquired")),
         "{aborts:?}"
@@ -376,7 +398,7 @@ fn transitions_on_synthetic_tracks() {
         Some(station_track(1.665, 0.0, 4.5, TrackState::Tracking)),
     );
     assert_eq!(c.phase(), BackOff);
-    // A contact without capture (a rim strike) aborts.
+    // A contact without capture (a rim strike) aborts once the latch is overdue.
     let mut c = mk();
     step(
         &mut c,
@@ -385,16 +407,23 @@ fn transitions_on_synthetic_tracks() {
     );
     let nav = crate::Navigation::default();
     let tracks = [station_track(9.0, 0.0, 0.0, TrackState::Tracking)];
-    let out = c.step(&ControlInput {
-        t: 0.1,
-        dt: 0.05,
-        nav: &nav,
-        tracks: &tracks,
-        events: ControlEvents {
-            contact: true,
-            captured: false,
-        },
-    });
+    let at = |c: &mut DockingController, t: f64, contact: bool| {
+        c.step(&ControlInput {
+            t,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &tracks,
+            events: ControlEvents {
+                contact,
+                captured: false,
+            },
+        })
+    };
+    at(&mut c, 0.1, true);
+    let wait = c.params.latch_wait_s;
+    at(&mut c, 0.1 + 0.5 * wait, false);
+    assert_ne!(c.phase(), BackOff, "still waiting for the latch");
+    let out = at(&mut c, 0.1 + wait, false);
     assert_eq!(c.phase(), BackOff);
     assert!(
         out.status
@@ -442,16 +471,18 @@ fn wedged_torpedo_goes_astern_then_resumes() {
         0.0,
         Some(station_track(3.0, 1.0, 0.0, TrackState::Tracking)),
     );
-    c.step(&ControlInput {
-        t: 0.05,
-        dt: 0.05,
-        nav: &nav,
-        tracks: &[station_track(3.0, 1.0, 0.0, TrackState::Tracking)],
-        events: ControlEvents {
-            contact: true,
-            captured: false,
-        },
-    });
+    for (t, contact) in [(0.05, true), (0.05 + p.latch_wait_s, false)] {
+        c.step(&ControlInput {
+            t,
+            dt: 0.05,
+            nav: &nav,
+            tracks: &[station_track(3.0, 1.0, 0.0, TrackState::Tracking)],
+            events: ControlEvents {
+                contact,
+                captured: false,
+            },
+        });
+    }
     assert_eq!(c.phase(), BackOff);
     assert!(
         c.brake_on_loop,
@@ -463,8 +494,8 @@ fn wedged_torpedo_goes_astern_then_resumes() {
     };
     let mut first_astern = None;
     let mut ahead_again = None;
-    let mut t = 0.1;
-    while t < 20.0 {
+    let mut t = 0.1 + p.latch_wait_s;
+    while t < 20.0 + p.latch_wait_s {
         let out = step(&mut c, t, None);
         let r = rate(&out);
         if r < 0.0 && first_astern.is_none() {
@@ -478,7 +509,7 @@ fn wedged_torpedo_goes_astern_then_resumes() {
     }
     let t_astern = first_astern.expect("never went astern");
     assert!(
-        (t_astern - (0.1 + p.stall_time_s)).abs() < 0.1,
+        (t_astern - (0.1 + p.latch_wait_s + p.stall_time_s)).abs() < 0.1,
         "astern at {t_astern} s"
     );
     let resumed = ahead_again.expect("never went ahead again");

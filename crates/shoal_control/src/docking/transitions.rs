@@ -20,6 +20,7 @@ impl DockingController {
             ));
             self.phase = phase;
             self.history.push(phase);
+            self.contact_since = None;
             if matches!(phase, DockingPhase::Approach) {
                 self.y_int = 0.0;
             }
@@ -92,7 +93,13 @@ impl DockingController {
             DockingPhase::Approach | DockingPhase::Align | DockingPhase::Homing => {
                 let stale = track
                     .is_none_or(|t| t.state == TrackState::Lost || t.staleness > p.abort_stale_s);
-                if input.events.contact && !input.events.captured {
+                if input.events.contact && self.contact_since.is_none() {
+                    self.contact_since = Some(input.t);
+                }
+                let latch_overdue = self
+                    .contact_since
+                    .is_some_and(|t0| input.t - t0 >= p.latch_wait_s);
+                if latch_overdue && !input.events.captured {
                     self.abort(geo.as_ref(), nav, notes, "contact without capture");
                 } else if stale && !in_blind {
                     self.abort(geo.as_ref(), nav, notes, "station estimate lost");

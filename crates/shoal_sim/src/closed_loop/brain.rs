@@ -1,16 +1,14 @@
-//! The vehicles' brains: each closed-loop vehicle's own navigation (its state plus seeded sensor
-//! noise), the relative-pose filters fed with the camera's estimates once their latency has
-//! passed, the controller's step on that navigation and those tracks (never truth), the
-//! supervisor's bookkeeping (modes visited, time in safe modes), and the command applied to the
+//! The vehicles' brains: each closed-loop vehicle's [`Onboard`] side (its relative-pose filters
+//! and its controller, in `shoal_control`, a crate that cannot name the physics) stepped on the
+//! [`Senses`] of the sensors stage; around it, the sim's own bookkeeping: the camera estimates in
+//! flight, the modes visited and the time in safe modes (metrics), and the command applied to the
 //! vehicle's actuators. Open-loop vehicles follow their command schedule.
 
-use nalgebra::{UnitQuaternion, Vector3};
-use rand::SeedableRng;
-use rand::rngs::Xoshiro256PlusPlus;
-use rand_distr::{Distribution, StandardNormal};
+use std::collections::VecDeque;
+
 use shoal_control::{
-    ControlEvents, ControlInput, ControlStatus, Controller, DockingPhase, FinChannel, Mode,
-    Navigation, PoseMeasurement, RelativePoseFilter, TrackEvent, TrackOutput,
+    ControlStatus, Controller, DockingPhase, FinChannel, Mode, Navigation, Onboard,
+    PoseMeasurement, RelativePoseFilter, Senses, TrackEvent, TrackOutput,
 };
 
 use super::metrics::{DockingState, LinkAccum};
@@ -31,10 +29,10 @@ pub(super) enum Watched {
     Vehicle(usize),
 }
 
-/// One watched target of one vehicle: its filter, the estimates in flight, and statistics.
+/// One watched target of one vehicle: the estimates in flight, the onboard track's last output
+/// (a copy, for the region-of-interest readout and the recorder) and statistics.
 pub(super) struct Watch {
     pub(super) target: Watched,
-    filter: RelativePoseFilter,
     pub(super) pending: Vec<Pending>,
     pub(super) track: Option<TrackOutput>,
     pub(super) frames: u32,
@@ -46,10 +44,9 @@ pub(super) struct Watch {
 }
 
 impl Watch {
-    pub(super) fn new(target: Watched, filter: RelativePoseFilter) -> Self {
+    pub(super) fn new(target: Watched) -> Self {
         Self {
             target,
-            filter,
             pending: Vec::new(),
             track: None,
             frames: 0,
@@ -74,14 +71,6 @@ impl Watch {
     }
 }
 
-/// What the filters give the controller on one step.
-struct FilterUpdate {
-    tracks: Vec<TrackOutput>,
-    events: Vec<TrackEvent>,
-    /// The latest time any watched target was seen, s.
-    last_seen: Option<f64>,
-}
-
 /// How the controller's command reaches the vehicle's actuators.
 pub(super) enum Actuation {
     /// Propeller index and the rudder and stern-plane fin indices.
@@ -101,93 +90,62 @@ pub(super) enum Kind {
     Follower(Vec<LinkAccum>),
 }
 
-/// A closed-loop vehicle: its controller, what it watches, how its commands reach the actuators.
+/// A closed-loop vehicle: its onboard side, what it watches, how its commands reach the
+/// actuators.
 pub(super) struct Brain {
-    pub(super) controller: Box<dyn Controller>,
+    pub(super) onboard: Onboard,
     pub(super) watches: Vec<Watch>,
     pub(super) actuation: Actuation,
     pub(super) kind: Kind,
-    pub(super) events: ControlEvents,
     pub(super) status: Option<ControlStatus>,
     pub(super) command: Option<shoal_control::ControlCommand>,
     pub(super) modes: Vec<String>,
-    /// Navigation-sensor noise.
-    rng: Xoshiro256PlusPlus,
-    /// The DVL water track's noise (its own stream, see [`Sim::navigation`]).
-    water_track_rng: Xoshiro256PlusPlus,
     pub(super) safe_mode_s: f64,
     pub(super) blind_unsafe_s: f64,
     /// Blind time after which the controller should be in its safe behaviour, s.
     safe_after_s: f64,
     /// Own navigation of the last control step (predicts where to read the camera out).
     pub(super) last_nav: Option<Navigation>,
+    /// Every `Senses` handed to the onboard side, when tapped ([`Sim::tap_senses`]).
+    pub(super) tap: Option<Vec<Senses>>,
+    /// Recorded `Senses` handed to the onboard side instead of the live ones
+    /// ([`Sim::replay_senses`]).
+    pub(super) replay: Option<VecDeque<Senses>>,
 }
 
 impl Brain {
-    /// A brain that has not stepped yet.
+    /// A brain that has not stepped yet: `watches` pairs each watched target with its filter.
     pub(super) fn new(
         controller: Box<dyn Controller>,
-        watches: Vec<Watch>,
+        watches: Vec<(Watch, RelativePoseFilter)>,
         actuation: Actuation,
         kind: Kind,
-        rng: Xoshiro256PlusPlus,
         safe_after_s: f64,
     ) -> Self {
+        let (watches, filters): (Vec<Watch>, Vec<RelativePoseFilter>) = watches.into_iter().unzip();
         Self {
-            controller,
+            onboard: Onboard::new(controller, filters),
             watches,
             actuation,
             kind,
-            events: ControlEvents::default(),
             status: None,
             command: None,
             modes: Vec::new(),
-            water_track_rng: Xoshiro256PlusPlus::seed_from_u64(rand::RngExt::random(
-                &mut rng.clone(),
-            )),
-            rng,
             safe_mode_s: 0.0,
             blind_unsafe_s: 0.0,
             safe_after_s,
             last_nav: None,
+            tap: None,
+            replay: None,
         }
     }
 
-    /// Propagate every filter to `t` on `nav`, feed it the estimates whose latency has passed,
-    /// and return the tracks, the track events and the latest time any watched target was seen.
-    fn update_filters(
-        &mut self,
-        t: f64,
-        nav: &Navigation,
-    ) -> Result<FilterUpdate, shoal_control::ControlError> {
-        let mut track_events = Vec::new();
-        let mut tracks = Vec::with_capacity(self.watches.len());
-        let mut last_seen: Option<f64> = None;
-        for w in &mut self.watches {
-            track_events.extend(w.filter.propagate(t, nav)?);
-            let (due, later): (Vec<Pending>, Vec<Pending>) = w
-                .pending
-                .drain(..)
-                .partition(|p| p.available_at <= t + 1e-9);
-            w.pending = later;
-            for p in due {
-                let (_, ev) = w.filter.update(&p.measurement)?;
-                track_events.extend(ev);
-            }
-            w.track = w.filter.output();
-            if let Some(tr) = &w.track {
-                tracks.push(tr.clone());
-            }
-            last_seen = match (last_seen, w.last_detection) {
-                (Some(a), Some(b)) => Some(a.max(b)),
-                (a, b) => a.or(b),
-            };
-        }
-        Ok(FilterUpdate {
-            tracks,
-            events: track_events,
-            last_seen,
-        })
+    /// The latest time any watched target was seen, s.
+    fn last_seen(&self) -> Option<f64> {
+        self.watches
+            .iter()
+            .filter_map(|w| w.last_detection)
+            .reduce(f64::max)
     }
 
     /// Book the controller's mode at `t`: modes visited (with an event on each change), aborts,
@@ -269,37 +227,6 @@ impl Brain {
 }
 
 impl Sim<'_> {
-    /// Own navigation from the vehicle's own state plus seeded sensor noise.
-    fn navigation(&mut self, k: usize) -> Result<Navigation, SimError> {
-        let s = self.dynamics.vehicle_state(self.vehicles[k].id)?;
-        let noise = self.world.vehicles[k].navigation;
-        let p = s.world_from_body.translation.vector;
-        let mut attitude = s.world_from_body.rotation;
-        let mut depth = p.z;
-        let mut vel = Vector3::new(s.nu[0], s.nu[1], s.nu[2]);
-        let mut water = Vector3::new(s.nu_r[0], s.nu_r[1], s.nu_r[2]);
-        if let Some(b) = self.vehicles[k].brain.as_mut() {
-            let mut n = || -> f64 { StandardNormal.sample(&mut b.rng) };
-            depth += noise.depth_sigma_m * n();
-            attitude =
-                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), noise.heading_sigma_rad * n())
-                    * attitude;
-            vel += Vector3::new(n(), n(), n()) * noise.velocity_sigma_mps;
-            // The DVL's water track, as noisy as its bottom track, from its own stream: adding
-            // this sensor left the other sensors' noise as it was.
-            let mut n = || -> f64 { StandardNormal.sample(&mut b.water_track_rng) };
-            water += Vector3::new(n(), n(), n()) * noise.velocity_sigma_mps;
-        }
-        Ok(Navigation {
-            position: p,
-            depth,
-            attitude,
-            velocity_body: vel,
-            angular_velocity_body: Vector3::new(s.nu[3], s.nu[4], s.nu[5]),
-            water_velocity_body: Some(water),
-        })
-    }
-
     /// Vehicle `k`'s command for this step: its brain's (see [`Sim::control`]) or, open loop,
     /// its schedule's.
     pub(super) fn drive(
@@ -309,6 +236,7 @@ impl Sim<'_> {
         dt: f64,
         recorder: &mut dyn Recorder,
     ) -> Result<(), SimError> {
+        self.sample_navigation(k, t)?;
         if self.vehicles[k].brain.is_none() {
             let cmd = self.world.vehicles[k].commands.at(t).clone();
             self.dynamics.set_command(self.vehicles[k].id, cmd)?;
@@ -327,7 +255,7 @@ impl Sim<'_> {
         dt: f64,
         recorder: &mut dyn Recorder,
     ) -> Result<(), SimError> {
-        let nav = self.navigation(k)?;
+        let live = self.senses(k, t, dt)?;
         let name = self.world.vehicles[k].name.clone();
         let ctl = |e: shoal_control::ControlError| SimError::Control {
             vehicle: name.clone(),
@@ -337,20 +265,24 @@ impl Sim<'_> {
         let Some(b) = self.vehicles[k].brain.as_mut() else {
             return Ok(());
         };
-        let FilterUpdate {
-            tracks,
-            events: track_events,
-            last_seen,
-        } = b.update_filters(t, &nav).map_err(ctl)?;
-        b.last_nav = Some(nav);
-        let out = b.controller.step(&ControlInput {
-            t,
-            dt,
-            nav: &nav,
-            tracks: &tracks,
-            events: b.events,
-        });
-        b.events = ControlEvents::default();
+        let senses = match b.replay.as_mut() {
+            Some(recorded) => recorded.pop_front().ok_or_else(|| SimError::Control {
+                vehicle: name.clone(),
+                message: format!("the replayed senses ran out at t = {t} s"),
+            })?,
+            None => live,
+        };
+        let step = b.onboard.step(&senses).map_err(ctl)?;
+        for (i, w) in b.watches.iter_mut().enumerate() {
+            w.track = b.onboard.track(i).cloned();
+        }
+        b.last_nav = Some(senses.nav);
+        if let Some(tap) = b.tap.as_mut() {
+            tap.push(senses);
+        }
+        let track_events = step.track_events;
+        let out = step.output;
+        let last_seen = b.last_seen();
         b.book_mode(t, dt, out.status.mode, last_seen, &name, recorder)?;
         for n in &out.status.notes {
             recorder.event(t, &name, EventKind::Note, n)?;
@@ -368,7 +300,7 @@ impl Sim<'_> {
                 vehicle: name,
                 message: format!(
                     "controller `{}` gave a command that does not fit the vehicle's actuators",
-                    b.controller.name()
+                    b.onboard.controller_name()
                 ),
             });
         }

@@ -11,7 +11,7 @@ use shoal_control::{
     Autopilot, DockingController, DockingParams, FilterGeometry, FilterParams, FinGeometry,
     FormationFollower, FormationLink, FormationOffset, FormationParams, HeadingReference,
     LeaderController, LeaderParams, LosParams, LostTrackParams, RelativePoseFilter, TorpedoFins,
-    TorpedoParams, Waypoint,
+    TorpedoParams, TransitPlan, Waypoint,
 };
 use shoal_dynamics::{
     DockingStationParams, Dynamics, DynamicsConfig, HullParams, StationId, VehicleId, VehicleSpec,
@@ -127,20 +127,22 @@ pub(super) fn vehicles(
             .camera
             .as_ref()
             .map(|c| ((rate / c.rate_hz).round() as u64).max(1));
-        let rng = Xoshiro256PlusPlus::seed_from_u64(mix(world.simulation.seed, 1, k as u64));
         let brain = match &v.role {
             Role::OpenLoop => None,
-            Role::Docking { station } => {
-                Some(docking_brain(world, v, *station, stations, rng).map_err(ctl)?)
-            }
-            Role::Leader(mission) => Some(leader_brain(v, mission, rng).map_err(ctl)?),
-            Role::Follower(formation) => {
-                Some(follower_brain(world, k, v, formation, rng).map_err(ctl)?)
-            }
+            Role::Docking {
+                station,
+                transit_standoff_m,
+            } => Some(
+                docking_brain(world, v, *station, *transit_standoff_m, stations).map_err(ctl)?,
+            ),
+            Role::Leader(mission) => Some(leader_brain(v, mission).map_err(ctl)?),
+            Role::Follower(formation) => Some(follower_brain(world, k, v, formation).map_err(ctl)?),
         };
+        let sensors = navigation_sensors(world, k, v).map_err(ctl)?;
         vehicles.push(SimVehicle {
             id,
             hull: hull_params(v),
+            sensors,
             brain,
             frame_every,
             frame_count: 0,
@@ -154,6 +156,37 @@ pub(super) fn vehicles(
     }
     Ok(vehicles)
 }
+
+/// Vehicle `k`'s sensors stage: its navigation model started at the launch pose (plus the
+/// world's initial navigation error), seeded from (world seed, vehicle); a docking vehicle also
+/// learns the station's latch.
+fn navigation_sensors(
+    world: &World,
+    k: usize,
+    v: &WorldVehicle,
+) -> Result<super::sensors::VehicleSensors, String> {
+    let nu = over_ground_from_water(world, v);
+    let launch = shoal_nav::TruthSample {
+        world_from_body: v.world_from_body,
+        velocity_body: Vector3::new(nu[0], nu[1], nu[2]),
+        water_velocity_body: Vector3::new(v.nu[0], v.nu[1], v.nu[2]),
+        angular_velocity_body: Vector3::new(nu[3], nu[4], nu[5]),
+        acceleration_body: Vector3::zeros(),
+        altitude_m: world
+            .seabed_depth_m
+            .map(|d| d - v.world_from_body.translation.vector.z),
+    };
+    let seed = mix(world.simulation.seed, NAVIGATION_STREAM, k as u64);
+    let nav = shoal_nav::OnboardNav::start(v.navigation, seed, &launch)
+        .map_err(|e| format!("navigation: {e}"))?;
+    Ok(super::sensors::VehicleSensors::new(
+        nav,
+        matches!(v.role, Role::Docking { .. }),
+    ))
+}
+
+/// The seed stream of the vehicles' navigation sensors (see [`mix`]).
+const NAVIGATION_STREAM: u64 = 2;
 
 /// Margin between the camera's half field of view and the docking controller's largest bearing
 /// to the station, rad.
@@ -175,8 +208,8 @@ fn docking_brain(
     world: &World,
     v: &WorldVehicle,
     station: usize,
+    transit_standoff_m: Option<f64>,
     stations: &[(StationId, DockingStationParams)],
-    rng: Xoshiro256PlusPlus,
 ) -> Result<Brain, String> {
     let (Some(camera), Some(lights)) = (&v.camera, &world.stations[station].lights) else {
         return Err("a docking vehicle needs a camera and station lights".into());
@@ -201,6 +234,19 @@ fn docking_brain(
     params.max_bearing_to_station = (half_fov - BEARING_MARGIN).max(params.max_bearing_to_station);
     params.lookahead = DOCKING_LOOKAHEAD_M;
     params.homing_lookahead = HOMING_LOOKAHEAD_M;
+    if let Some(d) = transit_standoff_m {
+        // The mission plan: the station's surveyed pose from the world file, fixed at the
+        // start (a plan, not a live feed of truth; the vehicle flies it on its own navigation).
+        let world_from_station = world.stations[station].world_from_station;
+        let axis = world_from_station.rotation * Vector3::x();
+        let mouth = world_from_station * nalgebra::Point3::from(params.mouth_in_station);
+        let into_station = -axis;
+        params.transit = Some(TransitPlan {
+            waypoint_nav: mouth.coords + axis * d,
+            entry_heading: into_station.y.atan2(into_station.x),
+            ..TransitPlan::default()
+        });
+    }
     let (autopilot, actuation) = autopilot_for(v)?;
     if !matches!(actuation, Actuation::Torpedo { .. }) {
         return Err(
@@ -212,20 +258,15 @@ fn docking_brain(
     let controller = DockingController::new(params, autopilot).map_err(|e| e.to_string())?;
     Ok(Brain::new(
         Box::new(controller),
-        vec![Watch::new(Watched::Station(station), filter)],
+        vec![(Watch::new(Watched::Station(station)), filter)],
         actuation,
         Kind::Docking(DockingState::new(station, blind_distance)),
-        rng,
         f64::INFINITY,
     ))
 }
 
 /// A leader: its mission's waypoints (or lawnmower) under the LOS leader controller.
-fn leader_brain(
-    v: &WorldVehicle,
-    mission: &Mission,
-    rng: Xoshiro256PlusPlus,
-) -> Result<Brain, String> {
+fn leader_brain(v: &WorldVehicle, mission: &Mission) -> Result<Brain, String> {
     let waypoints: Vec<Waypoint> = match &mission.path {
         MissionPath::Waypoints(w) => w.iter().map(|p| Waypoint::new(p[0], p[1], p[2])).collect(),
         MissionPath::Lawnmower {
@@ -275,7 +316,6 @@ fn leader_brain(
         Vec::new(),
         actuation,
         Kind::Leader,
-        rng,
         f64::INFINITY,
     ))
 }
@@ -287,7 +327,6 @@ fn follower_brain(
     k: usize,
     v: &WorldVehicle,
     formation: &Formation,
-    rng: Xoshiro256PlusPlus,
 ) -> Result<Brain, String> {
     let Some(camera) = &v.camera else {
         return Err("a follower needs a camera".into());
@@ -355,13 +394,13 @@ fn follower_brain(
         };
         let filter = RelativePoseFilter::new(filter_params, geometry, l.target)
             .map_err(|e| e.to_string())?;
-        let mut w = Watch::new(Watched::Vehicle(l.target), filter);
+        let mut w = Watch::new(Watched::Vehicle(l.target));
         for o in &world.disturbances.occlusions {
             if o.vehicles.is_empty() || o.vehicles.contains(&k) {
                 w.reacquisition.push((o.end_s, None));
             }
         }
-        watches.push(w);
+        watches.push((w, filter));
         let (range_cmd, bearing_cmd) = l.offset.range_bearing();
         accums.push(LinkAccum::new(range_cmd, bearing_cmd));
     }
@@ -370,7 +409,6 @@ fn follower_brain(
         watches,
         actuation,
         Kind::Follower(accums),
-        rng,
         safe_after_s,
     ))
 }

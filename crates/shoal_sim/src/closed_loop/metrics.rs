@@ -168,8 +168,7 @@ impl Sim<'_> {
         ))
     }
 
-    /// Contacts with a station (rim strikes reach the docking controller as an event) and
-    /// docking outcomes, as events.
+    /// Contacts with a station (rim strikes, a metric) and docking outcomes, as recorder events.
     pub(super) fn book_contacts(
         &mut self,
         t_now: f64,
@@ -188,7 +187,7 @@ impl Sim<'_> {
                 {
                     // Only a rim strike is a failed entry; the cone and the cradle guide the
                     // vehicle in. (Stations do not move: the hull speed is the strike speed.)
-                    b.events.contact = true;
+                    // A metric only: the vehicle senses contacts with its own IMU.
                     d.rim_strike_speed = Some(d.rim_strike_speed.map_or(speed, |m| m.max(speed)));
                 }
                 let name = &self.world.vehicles[k].name;
@@ -277,7 +276,6 @@ impl Sim<'_> {
                 )?;
             }
             d.prev_nose_x = Some((x, lateral));
-            b.events.captured = status.outcome == DockingOutcome::Captured;
             let done = status.outcome == DockingOutcome::Captured
                 || mode == Some(Mode::Docking(DockingPhase::Failed));
             all_done &= done;

@@ -53,6 +53,10 @@ pub struct ExtraColumns {
     /// `est_range_error_m`, `est_bearing_error_deg`: the formation controller's estimated errors.
     pub est_range_error_m: Option<f64>,
     pub est_bearing_error_deg: Option<f64>,
+    /// `nav_x`, `nav_y`, `nav_z`, `nav_yaw_deg`: the vehicle's onboard navigation solution
+    /// (dead-reckoned position, NED, m; AHRS heading, deg).
+    pub nav_position: Option<Vector3<f64>>,
+    pub nav_yaw_deg: Option<f64>,
     /// `dock_<station>`: the docking outcome at each station, in world order.
     pub dock: Vec<DockingOutcome>,
 }
@@ -67,8 +71,9 @@ type NamedCommands<'a> = Vec<(&'a str, f64)>;
 impl ExtraColumns {
     /// The named cells before the per-station ones, in column order: the one table the header
     /// and the values are both read from.
-    fn fixed_cells(&self) -> [(&'static str, String); 14] {
+    fn fixed_cells(&self) -> [(&'static str, String); 18] {
         let est = |i: usize| num(self.est_target_ned.map(|p| p[i]));
+        let nav = |i: usize| num(self.nav_position.map(|p| p[i]));
         [
             ("phase", self.phase.clone().unwrap_or_default()),
             (
@@ -89,6 +94,10 @@ impl ExtraColumns {
             ("propeller_rpm", num(self.propeller_rpm)),
             ("est_range_error_m", num(self.est_range_error_m)),
             ("est_bearing_error_deg", num(self.est_bearing_error_deg)),
+            ("nav_x", nav(0)),
+            ("nav_y", nav(1)),
+            ("nav_z", nav(2)),
+            ("nav_yaw_deg", num(self.nav_yaw_deg)),
         ]
     }
 
@@ -180,12 +189,25 @@ impl Sim<'_> {
         let mut rows = Vec::with_capacity(self.vehicles.len());
         let mut commands: Vec<Vec<(&str, f64)>> = Vec::new();
         let mut poses = Vec::new();
+        let mut onboard = Vec::new();
         for k in 0..self.vehicles.len() {
             let (row, cmds) = self.row(k, t)?;
             let s = self.dynamics.vehicle_state(self.vehicles[k].id)?;
             commands.push(cmds);
             poses.push((s.world_from_body, s.nu));
+            onboard.push(
+                self.onboard_navigation(k)
+                    .map(|n| shoal_math::Pose::from_parts(n.position.into(), n.attitude)),
+            );
             rows.push(row);
+            let d = self.vehicles[k].sensors.drift;
+            if self.vehicles[k].sensors.last.is_some() {
+                recorder.scalar(
+                    t,
+                    &format!("vehicles/{}/nav_drift_m", self.world.vehicles[k].name),
+                    d.final_m,
+                )?;
+            }
         }
         let samples: Vec<VehicleSample<'_>> = self
             .world
@@ -193,11 +215,12 @@ impl Sim<'_> {
             .iter()
             .zip(&poses)
             .zip(&commands)
-            .map(|((v, (pose, nu)), cmds)| VehicleSample {
+            .zip(&onboard)
+            .map(|(((v, (pose, nu)), cmds), nav)| VehicleSample {
                 name: &v.name,
                 world_from_body: *pose,
                 velocity: [nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]],
-                estimated_world_from_body: None,
+                estimated_world_from_body: *nav,
                 commands: cmds,
             })
             .collect();
@@ -229,6 +252,10 @@ impl Sim<'_> {
             truth[6 + i] = s.nu[i];
         }
         let mut x = ExtraColumns::default();
+        if let Some(n) = self.onboard_navigation(k) {
+            x.nav_position = Some(n.position);
+            x.nav_yaw_deg = Some(n.yaw().to_degrees());
+        }
         let mut cmds = Vec::new();
         if let Some(b) = &sv.brain {
             if let Some(st) = &b.status {

@@ -159,18 +159,34 @@ fn docking_role(
             ),
         ));
     };
+    let transit_standoff_m = rv
+        .transit_standoff_m
+        .map(|d| {
+            crate::bounds::positive_at_most(
+                src,
+                &["vehicles", idx, "transit_standoff_m"],
+                d,
+                crate::bounds::MAX_DISTANCE_M,
+                "m",
+            )
+        })
+        .transpose()?;
     if lights.enabled
+        && transit_standoff_m.is_none()
         && let Err((bearing, half)) =
             lights_in_view(v, camera, &stations[si].world_from_station, lights)
     {
         return Err(src.error_at(
                 &["vehicles", idx, "camera"],
                 format!(
-                    "the lights of station `{target}` are not in view at the start (bearing {bearing:.1}°, the camera sees ±{half:.1}° across); widen the camera (smaller fx) or point the vehicle at the station"
+                    "the lights of station `{target}` are not in view at the start (bearing {bearing:.1}°, the camera sees ±{half:.1}° across); widen the camera (smaller fx), point the vehicle at the station, or give `transit_standoff_m` to fly to the station's axis first"
                 ),
             ));
     }
-    Ok(Role::Docking { station: si })
+    Ok(Role::Docking {
+        station: si,
+        transit_standoff_m,
+    })
 }
 
 /// A follower: its links, a camera, and the watched vehicles' lights in view at the start.
@@ -246,7 +262,7 @@ fn check_wavelengths(
     for (i, role) in roles.iter().enumerate() {
         let idx = i.to_string();
         let watched: Vec<(String, f64)> = match role {
-            Role::Docking { station } => stations[*station]
+            Role::Docking { station, .. } => stations[*station]
                 .lights
                 .iter()
                 .map(|l| {

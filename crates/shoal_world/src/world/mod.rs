@@ -115,7 +115,9 @@ pub struct WorldVehicle {
     pub role: Role,
     pub camera: Option<VehicleCamera>,
     pub lights: Option<Lights>,
-    pub navigation: NavigationNoise,
+    /// The onboard navigation model (`[vehicles.navigation]`: class, overrides, initial
+    /// error, USBL fixes); see `crate::navigation`.
+    pub navigation: shoal_nav::NavParams,
     /// Overrides of the lost-track behaviour (`[vehicles.lost_track]`; followers and docking
     /// vehicles only).
     pub lost_track: crate::roles::LostTrack,
@@ -126,20 +128,18 @@ pub struct WorldVehicle {
 pub enum Role {
     /// The vehicle's `[vehicles.commands]` schedule.
     OpenLoop,
-    /// Docks into `docking_stations[station]`, guided by that station's lights.
-    Docking { station: usize },
+    /// Docks into `docking_stations[station]`, guided by that station's lights. With
+    /// `transit_standoff_m` (`Some(d)`), the vehicle first flies on its own navigation to the
+    /// point `d` metres out on the station's axis, from the station's surveyed position in the
+    /// world file, and turns towards the mouth: the lights need not be in view at the start.
+    Docking {
+        station: usize,
+        transit_standoff_m: Option<f64>,
+    },
     /// Flies its mission on its own navigation.
     Leader(crate::roles::Mission),
     /// Holds a slot relative to the vehicle(s) it watches.
     Follower(crate::roles::Formation),
-}
-
-/// Standard deviations of the vehicle's own navigation sensors (0: exact).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct NavigationNoise {
-    pub depth_sigma_m: f64,
-    pub heading_sigma_rad: f64,
-    pub velocity_sigma_mps: f64,
 }
 
 /// A docking station of the world (geometry in metres; `None`: sized from the hull).
@@ -172,6 +172,8 @@ pub struct World {
     pub monte_carlo: crate::monte_carlo::MonteCarlo,
     /// Frame drops, occlusions and changing water applied by the loop.
     pub disturbances: crate::roles::Disturbances,
+    /// Depth of a flat seabed, m (`[seabed]`); `None`: no seabed (the DVL always has bottom lock).
+    pub seabed_depth_m: Option<f64>,
 }
 
 impl World {
@@ -291,6 +293,7 @@ pub fn parse_world(src: &SourceFile) -> Result<World, SchemaError> {
         &water,
     )?;
     Ok(World {
+        seabed_depth_m: crate::navigation::parse_seabed(src, raw.seabed.as_ref())?,
         monte_carlo,
         disturbances,
         path: src.path.clone(),
@@ -535,24 +538,7 @@ fn parse_vehicle_entry(
             )
         })
         .transpose()?;
-    let n = &v.navigation;
-    for (k, x, max, unit) in [
-        ("depth_sigma_m", n.depth_sigma_m, 100.0, "m"),
-        ("heading_sigma_deg", n.heading_sigma_deg, 180.0, "°"),
-        (
-            "velocity_sigma_mps",
-            n.velocity_sigma_mps,
-            bounds::MAX_SPEED_MPS,
-            "m/s",
-        ),
-    ] {
-        let p = ["vehicles", idx, "navigation", k];
-        finite(src, &p, x)?;
-        if x < 0.0 {
-            return Err(src.error_at(&p, "must be ≥ 0 (a standard deviation)"));
-        }
-        bounds::within(src, &p, x, 0.0, max, unit)?;
-    }
+    let navigation = crate::navigation::parse_navigation(src, idx, &v.navigation)?;
     Ok(WorldVehicle {
         name: v.name.clone(),
         file,
@@ -563,11 +549,7 @@ fn parse_vehicle_entry(
         role: Role::OpenLoop,
         camera,
         lights,
-        navigation: NavigationNoise {
-            depth_sigma_m: n.depth_sigma_m,
-            heading_sigma_rad: n.heading_sigma_deg.to_radians(),
-            velocity_sigma_mps: n.velocity_sigma_mps,
-        },
+        navigation,
         lost_track: v
             .lost_track
             .as_ref()

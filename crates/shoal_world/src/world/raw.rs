@@ -23,6 +23,7 @@ pub(crate) struct RawWorld {
     pub(crate) water: Option<RawWater>,
     pub(crate) monte_carlo: Option<crate::monte_carlo::RawMonteCarlo>,
     pub(crate) disturbances: Option<crate::roles::RawDisturbances>,
+    pub(crate) seabed: Option<crate::navigation::RawSeabed>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -35,16 +36,7 @@ pub(crate) struct RawWater {
     pub(crate) multiple_scattering: Option<bool>,
 }
 
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct RawNavigation {
-    #[serde(default)]
-    pub(crate) depth_sigma_m: f64,
-    #[serde(default)]
-    pub(crate) heading_sigma_deg: f64,
-    #[serde(default)]
-    pub(crate) velocity_sigma_mps: f64,
-}
+pub(crate) use crate::navigation::RawNavigation;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,6 +86,7 @@ pub(crate) struct RawVehicleEntry {
     pub(crate) commands: RawCommands,
     pub(crate) role: Option<String>,
     pub(crate) target: Option<String>,
+    pub(crate) transit_standoff_m: Option<f64>,
     pub(crate) mission: Option<crate::roles::RawMission>,
     #[serde(default)]
     pub(crate) follow: Vec<crate::roles::RawFollow>,

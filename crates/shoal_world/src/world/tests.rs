@@ -94,7 +94,13 @@ fn docking_world_loads() {
     let w = docking(|t| t).unwrap_or_else(|e| panic!("{e}"));
     assert!(w.closed_loop());
     let v = &w.vehicles[0];
-    assert_eq!(v.role, Role::Docking { station: 0 });
+    assert_eq!(
+        v.role,
+        Role::Docking {
+            station: 0,
+            transit_standoff_m: None
+        }
+    );
     let cam = v.camera.as_ref().unwrap();
     assert_eq!(cam.camera.width(), 1920);
     assert!((cam.rate_hz - 10.0).abs() < 1e-12);
@@ -108,7 +114,11 @@ fn docking_world_loads() {
     let pz = l.carrier_from_pattern.rotation * Vector3::z();
     assert!((pz + Vector3::x()).norm() < 1e-12);
     assert!((w.water.attenuation_per_m - 0.15).abs() < 1e-12);
-    assert!((v.navigation.heading_sigma_rad - 0.2_f64.to_radians()).abs() < 1e-15);
+    assert_eq!(
+        v.navigation.class,
+        crate::navigation::DEFAULT_NAV_CLASS,
+        "no [vehicles.navigation]: the default class"
+    );
 }
 
 /// Impossible set-ups are refused with the file, the line and the key.
