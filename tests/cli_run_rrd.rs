@@ -46,6 +46,7 @@ fn docking_run_records_a_readable_rrd() {
         "world/station/lights/beams",
         "world/station/lights/wing_lights",
         "world/trajectories/remus/truth",
+        "world/trajectories/remus/onboard",
         "events",
     ] {
         assert!(
@@ -54,6 +55,15 @@ fn docking_run_records_a_readable_rrd() {
             rec.entities
         );
     }
+    // The onboard track's drift plot: the summary's final drift is the growth of the same error.
+    let drift = &rec.scalars["vehicles/remus/nav_drift_m"];
+    assert!(drift.len() > 10 && drift.iter().all(|(_, d)| d.is_finite() && *d >= 0.0));
+    let max_logged = drift.iter().map(|(_, d)| *d).fold(0.0, f64::max);
+    let max_drift = summary["navigation"][0]["max_drift_m"].as_f64().unwrap();
+    assert!(
+        max_logged <= max_drift + 1e-12,
+        "{max_logged} vs {max_drift}"
+    );
     let image = rec
         .entities
         .iter()

@@ -12,7 +12,9 @@
 //!   downscaled, see [`RerunOptions`]) with the overlays `image/overlay/detected_lines`, `…/crossings`,
 //!   `…/wing_lights` and `…/reprojected`
 //! - `world/station` — the docking station, its funnel and lights
-//! - `world/trajectories/<name>/truth` and `…/estimate` — line strips
+//! - `world/trajectories/<name>/truth` and `…/onboard` — line strips of the truth and of the
+//!   vehicle's onboard navigation solution (its dead reckoning); the drift between them is the
+//!   plot `plots/vehicles/<name>/nav_drift_m`
 //! - `plots/<path>` — every scalar (`Scalars`) on the `sim_time` timeline
 //! - `events` — a text log of track losses, safe mode, aborts, retries, captures, rim contacts
 //!

@@ -661,7 +661,7 @@ impl Recorder for RerunRecorder {
                 track.last_logged_t = Some(t);
                 let (truth, estimate) = (track.truth.clone(), track.estimate.clone());
                 self.log_trajectory(s.name, "truth", &truth, [240, 240, 240])?;
-                self.log_trajectory(s.name, "estimate", &estimate, [255, 120, 40])?;
+                self.log_trajectory(s.name, "onboard", &estimate, [255, 120, 40])?;
             }
         }
         Ok(())

@@ -86,7 +86,7 @@ pub struct VehicleSample<'a> {
     pub world_from_body: Pose,
     /// Body velocities `[u, v, w, p, q, r]` (truth).
     pub velocity: [f64; 6],
-    /// Where the vehicle's own navigation or its follower's estimate puts it, when there is one.
+    /// Where the vehicle's own onboard navigation puts it (its dead-reckoned solution).
     pub estimated_world_from_body: Option<Pose>,
     /// Actuator commands, named (`propeller_rpm`, `rudder_deg`, `thruster_3`, …).
     pub commands: &'a [(&'a str, f64)],

@@ -1,8 +1,11 @@
-//! The model check in the loop: a REMUS 100 flies 600 s open loop through the physics (straight
-//! legs and rudder turns at 1500 rpm, about 900 m), its default navigation (`mid_grade_dvl_ins`)
-//! dead-reckons, and over 20 seeds the median drift of the onboard position, as a share of the
-//! distance travelled, lies within a factor of 2 of the 0.2 % the class claims (Tang et al.,
-//! *Sensors* 13(11), 2013). The physics, not a kinematic truth, drives the sensors here; the
+//! The model check in the loop: a REMUS 100 flies 600 s through the physics on its own
+//! navigation, without vision (a survey line with one dog-leg, about 900 m), its default navigation
+//! (`mid_grade_dvl_ins`) dead-reckons, and over 20 seeds the median drift of the onboard
+//! position, as a share of the distance travelled, lies within a factor of 2 of the 0.2 % the
+//! class claims (Tang et al., *Sensors* 13(11), 2013, a figure for survey tracks: the heading
+//! bias rotates the track about its start, so the drift scales with the displacement, and a
+//! track that doubles back on itself drifts less than the claim for its distance: a 600 s
+//! lawn of 180° turns gave a median of 0.035 %). The physics, not a kinematic truth, drives the sensors here; the
 //! crate-level check on a closed-form track is `crates/shoal_nav/tests/drift.rs`.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,26 +15,12 @@ use shoal_sim::{NullRecorder, Sim};
 use shoal_world::SourceFile;
 use shoal_world::world::parse_world;
 
-/// A 600 s open-loop lawn of straight legs and 180° rudder turns, physics at 20 Hz (the sensors
-/// sample at their own rates up to it; the drift is dominated by the run-constant heading bias
-/// and scale factor, not by the step).
+/// A 600 s survey line flown on the vehicle's own navigation, no camera (a leader with three
+/// waypoints, a 20° dog-leg at 450 m, 1.5 m/s), physics at 20 Hz (the sensors sample at their
+/// own rates up to it; the drift is dominated by the run-constant heading bias and scale
+/// factor, not by the step). The REMUS model is not straight-running with the rudder fixed (it
+/// circles at 1500 rpm), so the line is held by the leader's autopilot on the onboard heading.
 fn world(seed: u64) -> String {
-    let mut steps = String::new();
-    // 100 s legs, then a 30 s turn; alternate sides.
-    let mut t = 60.0;
-    let mut side = 1.0;
-    while t < 600.0 {
-        steps.push_str(&format!(
-            "[[vehicles.commands.steps]]\nt = {t:.1}\nfins_deg = {{ rudder = {:.1} }}\n",
-            10.0 * side
-        ));
-        steps.push_str(&format!(
-            "[[vehicles.commands.steps]]\nt = {:.1}\nfins_deg = {{ rudder = 0.0 }}\n",
-            t + 30.0
-        ));
-        t += 130.0;
-        side = -side;
-    }
     format!(
         r#"
 [simulation]
@@ -46,9 +35,14 @@ file = "vehicles/remus100.toml"
 position = [0.0, 0.0, 20.0]
 velocity = [1.5, 0.0, 0.0]
 trim_neutral = true
+role = "leader"
+[vehicles.mission]
+speed_mps = 1.5
+end = "continue"
+waypoints = [[0.0, 0.0, 20.0], [450.0, 0.0, 20.0], [1000.0, 200.0, 20.0]]
 [vehicles.commands]
 thrusters_rpm = {{ propeller = 1500.0 }}
-{steps}"#
+"#
     )
 }
 
@@ -66,6 +60,10 @@ fn open_loop_drift_within_twice_the_claim() {
         }
         let d = &sim.navigation_drift()[0];
         assert!(d.distance_m > 700.0, "{d:?}");
+        if seed == 1 {
+            let last = sim.onboard_navigation(0).unwrap();
+            eprintln!("seed 1: {d:?}, onboard at {:?}", last.position);
+        }
         shares.push(d.final_drift_percent.unwrap());
         claimed = d.claimed_drift_percent;
     }
