@@ -83,9 +83,9 @@ struct Run {
     bottom_lock_lost: bool,
 }
 
-fn run(params: NavParams, seed: u64, altitude: impl Fn(f64) -> f64) -> Run {
+fn run(params: &NavParams, seed: u64, altitude: impl Fn(f64) -> f64) -> Run {
     let current = Vector3::new(0.1, 0.15, 0.0);
-    let mut nav = OnboardNav::start(params, seed, &truth_at(0.0, current, altitude(0.0))).unwrap();
+    let mut nav = OnboardNav::start(*params, seed, &truth_at(0.0, current, altitude(0.0))).unwrap();
     let steps = (DURATION_S / DT_S).round() as u32;
     let mut max_error_m: f64 = 0.0;
     let mut final_error_m = 0.0;
@@ -120,7 +120,7 @@ const DISTANCE_M: f64 = SPEED_MPS * DURATION_S;
 
 fn check_class(class: NavClass) -> f64 {
     let params = NavParams::for_class(class);
-    let runs: Vec<Run> = (0..SEEDS).map(|s| run(params, s, |_| 20.0)).collect();
+    let runs: Vec<Run> = (0..SEEDS).map(|s| run(&params, s, |_| 20.0)).collect();
     let cep = median(runs.iter().map(|r| r.final_error_m / DISTANCE_M).collect());
     let max = median(runs.iter().map(|r| r.max_error_m / DISTANCE_M).collect());
     println!(
@@ -154,7 +154,7 @@ fn magnetic_drift_within_twice_its_claim() {
 /// The exact class has no drift at all (up to the trapezoidal rule on the turns).
 #[test]
 fn exact_class_does_not_drift() {
-    let r = run(NavParams::for_class(NavClass::Exact), 0, |_| 20.0);
+    let r = run(&NavParams::for_class(NavClass::Exact), 0, |_| 20.0);
     assert!(r.max_error_m < 1e-3, "{}", r.max_error_m);
 }
 
@@ -167,12 +167,12 @@ fn usbl_fixes_bound_the_drift() {
     without.usbl = None;
     let fused = median(
         (0..SEEDS)
-            .map(|s| run(with, s, |_| 20.0).final_error_m)
+            .map(|s| run(&with, s, |_| 20.0).final_error_m)
             .collect(),
     );
     let dr = median(
         (0..SEEDS)
-            .map(|s| run(without, s, |_| 20.0).final_error_m)
+            .map(|s| run(&without, s, |_| 20.0).final_error_m)
             .collect(),
     );
     let (end, _, _) = kinematics(DURATION_S);
@@ -191,7 +191,7 @@ fn bottom_lock_loss_falls_back_on_water_track_and_current() {
     let params = NavParams::for_class(NavClass::MidGradeDvlIns);
     let errs: Vec<f64> = (0..SEEDS)
         .map(|s| {
-            let r = run(params, s, |t| if t < 100.0 { 20.0 } else { 50.0 });
+            let r = run(&params, s, |t| if t < 100.0 { 20.0 } else { 50.0 });
             assert!(r.bottom_lock_lost);
             r.final_error_m
         })

@@ -122,7 +122,7 @@ enum Bound {
 struct Table<'a> {
     src: &'a SourceFile,
     idx: &'a str,
-    table: &'a str,
+    section: &'a str,
 }
 
 impl Table<'_> {
@@ -163,8 +163,8 @@ impl Table<'_> {
 
     fn path<'k>(&'k self, key: &'k str) -> Vec<&'k str> {
         let mut p = vec!["vehicles", self.idx, "navigation"];
-        if !self.table.is_empty() {
-            p.push(self.table);
+        if !self.section.is_empty() {
+            p.push(self.section);
         }
         p.push(key);
         p
@@ -191,7 +191,7 @@ pub(crate) fn parse_navigation(
     let top = Table {
         src,
         idx,
-        table: "",
+        section: "",
     };
     for (k, x, instead) in [
         (
@@ -280,7 +280,7 @@ pub(crate) fn parse_navigation(
         let t = Table {
             src,
             idx,
-            table: "ahrs",
+            section: "ahrs",
         };
         let q = &mut p.ahrs;
         set(
@@ -344,7 +344,7 @@ pub(crate) fn parse_navigation(
         let t = Table {
             src,
             idx,
-            table: "dvl",
+            section: "dvl",
         };
         let q = &mut p.dvl;
         set(
@@ -438,7 +438,7 @@ pub(crate) fn parse_navigation(
         let t = Table {
             src,
             idx,
-            table: "depth",
+            section: "depth",
         };
         let q = &mut p.depth;
         set(
@@ -467,7 +467,7 @@ pub(crate) fn parse_navigation(
         let t = Table {
             src,
             idx,
-            table: "gyro",
+            section: "gyro",
         };
         let q = &mut p.gyro;
         set(
@@ -509,7 +509,7 @@ pub(crate) fn parse_navigation(
         let t = Table {
             src,
             idx,
-            table: "imu",
+            section: "imu",
         };
         let q = &mut p.imu;
         set(
@@ -561,7 +561,7 @@ pub(crate) fn parse_navigation(
         let t = Table {
             src,
             idx,
-            table: "usbl",
+            section: "usbl",
         };
         if u.enabled {
             let mut q = p.usbl.unwrap_or_else(UsblParams::mid_range);

@@ -79,9 +79,10 @@ pub struct DockingParams {
     /// Abort when the track is older than this outside the blind zone, s (default 1.0).
     pub abort_stale_s: f64,
     /// After the IMU senses a contact, wait this long for the station's latch before calling it
-    /// a rim strike and aborting, s (default 2.0: the nose reaches the cradle ≈ 1 s after the
-    /// first touch of the cone at homing speed, then 0.2 s of latch debounce and 0.5 s over the
-    /// docking link). The IMU cannot tell the rim from the cone.
+    /// a rim strike and aborting, s (default 3.0: in the docking world the nose is held in the
+    /// cradle up to 1.4 s after the first touch of the cone, then 0.2 s of latch debounce and
+    /// 0.5 s over the docking link; with 2.0, 11 of 100 runs aborted for a moment before the
+    /// latch arrived). The IMU cannot tell the rim from the cone.
     pub latch_wait_s: f64,
     /// Inside this `d` the camera is expected to lose the lights (too close to see the whole
     /// pattern) and homing coasts on the prediction, m (REMUS default 2.0, BlueROV2 1.2; set it a
@@ -205,7 +206,7 @@ impl DockingParams {
             cone_half_angle: 15f64.to_radians(),
             mouth_radius: 0.4,
             abort_stale_s: 1.0,
-            latch_wait_s: 2.0,
+            latch_wait_s: 3.0,
             blind_distance: 2.0,
             terminal_coast_s: 4.0,
             standoff_distance: 12.0,
