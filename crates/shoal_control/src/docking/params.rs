@@ -82,7 +82,8 @@ pub struct DockingParams {
     /// a rim strike and aborting, s (default 3.0: in the docking world the nose is held in the
     /// cradle up to 1.4 s after the first touch of the cone, then 0.2 s of latch debounce and
     /// 0.5 s over the docking link; with 2.0, 11 of 100 runs aborted for a moment before the
-    /// latch arrived). The IMU cannot tell the rim from the cone.
+    /// latch arrived, with 3.0 still 8 of 100, all captured at the same time). The IMU cannot
+    /// tell the rim from the cone.
     pub latch_wait_s: f64,
     /// Inside this `d` the camera is expected to lose the lights (too close to see the whole
     /// pattern) and homing coasts on the prediction, m (REMUS default 2.0, BlueROV2 1.2; set it a
