@@ -27,7 +27,6 @@ use anyhow::Context;
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_hollow_circle_mut, draw_line_segment_mut};
 use nalgebra::{Point2, Point3, Vector2};
-use serde_json::{Value, json};
 use shoal_vision::precise::{PreciseParams, Trace};
 use shoal_vision::{Estimate, EstimateError, Mode, Target};
 
@@ -81,19 +80,7 @@ fn positive(s: &str) -> Result<f64, String> {
 /// The estimator's target from a frame file.
 fn load_target(path: &Path) -> anyhow::Result<Target> {
     let frame = shoal_world::frame::load_frame(path)?;
-    let mut target = Target::new(
-        frame.camera,
-        frame.pattern.geometry.clone(),
-        frame.pattern.wavelength_nm,
-    );
-    let powers: Vec<f64> = frame.pattern.radiometry.iter().map(|r| r.power_w).collect();
-    let unequal = powers
-        .iter()
-        .any(|p| (p - powers[0]).abs() > 1e-9 * powers[0].abs().max(1e-12));
-    if unequal && powers.len() == target.pattern.lasers.len() {
-        target.relative_power = Some(powers);
-    }
-    Ok(target)
+    Ok(shoal_sim::output::frame_target(&frame))
 }
 
 /// Read and decode one image to 8-bit RGB.
@@ -109,41 +96,6 @@ pub fn read_image(path: &Path) -> anyhow::Result<image::RgbImage> {
         )
     })?;
     Ok(img.to_rgb8())
-}
-
-fn success(name: &str, e: &Estimate, elapsed_ms: f64) -> Value {
-    let r = e.camera_from_pattern.rotation.to_rotation_matrix();
-    let m = r.matrix();
-    let rows: Vec<Vec<f64>> = (0..3)
-        .map(|i| (0..3).map(|j| m[(i, j)]).collect())
-        .collect();
-    let t = e.camera_from_pattern.translation.vector;
-    let mut out = json!({
-        "image": name,
-        "ok": true,
-        "rotation": rows,
-        "translation": [t.x, t.y, t.z],
-        "wing_lights_px": e.wing_lights_px.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
-        "reprojection_rms_px": e.reprojection_rms_px,
-        "elapsed_ms": elapsed_ms,
-    });
-    if let Some(map) = out.as_object_mut() {
-        map.insert("beams".into(), json!(e.lines.len()));
-        if let Some(p) = e.partial {
-            map.insert("partial".into(), json!(p.as_str()));
-        }
-        if let Some(c) = &e.covariance {
-            let rows: Vec<Vec<f64>> = (0..6)
-                .map(|i| (0..6).map(|j| c[(i, j)]).collect())
-                .collect();
-            map.insert("covariance".into(), json!(rows));
-        }
-    }
-    out
-}
-
-fn failure(name: &str, why: &str) -> Value {
-    json!({ "image": name, "ok": false, "error": why })
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -169,7 +121,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         let line = match read_image(path) {
             Err(err) => {
                 all_read = false;
-                failure(&name, &format!("{err:#}"))
+                shoal_sim::output::estimate_failed(&name, &format!("{err:#}"))
             }
             Ok(img) => {
                 let start = Instant::now();
@@ -188,10 +140,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                         format!("{}: cannot write the overlay PNG", out.display())
                     })?;
                 }
-                match result {
-                    Ok(e) => success(&name, &e, elapsed_ms),
-                    Err(e) => failure(&name, &e.to_string()),
-                }
+                shoal_sim::output::estimate_line(&name, &result, elapsed_ms)
             }
         };
         println!("{line}");

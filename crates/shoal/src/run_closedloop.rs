@@ -71,7 +71,7 @@ pub fn run_with(
     let file = std::fs::File::create(&csv_path)
         .with_context(|| format!("{}: cannot create the file", csv_path.display()))?;
     let mut csv = std::io::BufWriter::new(file);
-    let mut header = String::from("t,vehicle,x,y,z,roll_deg,pitch_deg,yaw_deg,u,v,w,p,q,r");
+    let mut header = shoal_sim::output::TRAJECTORY_TRUTH_COLUMNS.join(",");
     for c in sim.extra_columns() {
         header.push(',');
         header.push_str(c);
@@ -161,31 +161,7 @@ pub fn run_with(
     for line in &verdict.lines {
         let _ = writeln!(report, "{line}");
     }
-    let first_docking = verdict.vehicles.iter().find(|v| v["role"] == "docking");
-    let summary = serde_json::json!({
-        "success": success,
-        "reason": reason,
-        "world": world.path.display().to_string(),
-        "seed": world.simulation.seed,
-        "duration_s": world.simulation.duration_s,
-        "simulated_s": simulated,
-        "physics_rate_hz": rate,
-        "lateral_error_at_mouth_m": first_docking.map(|v| v["lateral_error_at_mouth_m"].clone()),
-        "entry_heading_error_deg": first_docking.map(|v| v["entry_heading_error_deg"].clone()),
-        "estimator_availability": first_docking.map(|v| v["estimator_availability"].clone()),
-        "metrics": verdict.metrics,
-        "goals": verdict.goals,
-        "wall_time_s": wall,
-        "real_time_factor": rtf,
-        "time_s": {
-            "render": timing.render_s,
-            "estimate": timing.estimate_s,
-            "physics": timing.physics_s,
-            "control": timing.control_s,
-        },
-        "vehicles": verdict.vehicles,
-        "navigation": verdict.navigation,
-    });
+    let summary = shoal_sim::output::summary_json(world, &verdict, simulated, wall, timing);
     let summary_path = super::run_openloop::write_summary(out, &summary)?;
     let _ = write!(
         report,

@@ -14,6 +14,8 @@
 //!   station's latch, and the estimates whose latency passed: the vehicle's `Senses`;
 //! - `brain`: each vehicle's onboard side (filters, controller) on its `Senses`, and actuation;
 //! - `metrics`: the truth metrics (formation and docking) and the stop rule;
+//! - `observe`: read-only views between steps for bindings that drive the loop themselves
+//!   (what a vehicle knows, the truth for evaluation, the actuators a custom controller drives);
 //! - `recording`: the rows of `trajectory.csv` and what the [`Recorder`] is told.
 //!
 //! Truth (the physics state) is read only by the sensors stage (`sensors`: navigation sensors,
@@ -29,6 +31,7 @@ mod brain;
 mod build;
 mod cameras;
 mod metrics;
+mod observe;
 mod recording;
 mod sensors;
 
@@ -45,6 +48,10 @@ use brain::{Brain, Watched};
 
 pub use build::{Built, build_dynamics, fin_geometry};
 pub use metrics::{DockingMetrics, FormationMetrics, LinkMetrics};
+pub use observe::{
+    ActuatorLayout, DockingTruth, LinkTruth, Observation, VehicleTruth, WatchedKind,
+    WatchedObservation,
+};
 pub use recording::{ExtraColumns, VehicleRow};
 pub use sensors::{NavDrift, NavDriftMetrics};
 

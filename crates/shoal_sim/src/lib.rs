@@ -8,12 +8,14 @@
 //! wanted, and read [`Sim::docking_metrics`] at the end.
 
 pub mod closed_loop;
+pub mod output;
 pub mod recorder;
 pub mod summary;
 
 pub use closed_loop::{
-    DockingMetrics, ExtraColumns, FormationMetrics, LinkMetrics, Sim, SimError, Timing, VehicleRow,
-    build_dynamics, fin_geometry,
+    ActuatorLayout, DockingMetrics, DockingTruth, ExtraColumns, FormationMetrics, LinkMetrics,
+    LinkTruth, Observation, Sim, SimError, Timing, VehicleRow, VehicleTruth, WatchedKind,
+    WatchedObservation, build_dynamics, fin_geometry,
 };
 
 pub use recorder::{

@@ -7,7 +7,7 @@
 use std::collections::VecDeque;
 
 use shoal_control::{
-    ControlStatus, Controller, DockingPhase, FinChannel, Mode, Navigation, Onboard,
+    ControlEvents, ControlStatus, Controller, DockingPhase, FinChannel, Mode, Navigation, Onboard,
     PoseMeasurement, RelativePoseFilter, Senses, TrackEvent, TrackOutput,
 };
 
@@ -41,6 +41,8 @@ pub(super) struct Watch {
     pub(super) longest_gap: f64,
     /// (end of an occlusion window, time of the first pose after it).
     pub(super) reacquisition: Vec<(f64, Option<f64>)>,
+    /// The newest estimate delivered to the onboard side (for [`Sim::observation`]).
+    pub(super) last_measurement: Option<PoseMeasurement>,
 }
 
 impl Watch {
@@ -54,6 +56,7 @@ impl Watch {
             last_detection: None,
             longest_gap: 0.0,
             reacquisition: Vec::new(),
+            last_measurement: None,
         }
     }
 
@@ -106,6 +109,8 @@ pub(super) struct Brain {
     safe_after_s: f64,
     /// Own navigation of the last control step (predicts where to read the camera out).
     pub(super) last_nav: Option<Navigation>,
+    /// Sensed events of the last control step (for [`Sim::observation`]).
+    pub(super) last_events: ControlEvents,
     /// Every `Senses` handed to the onboard side, when tapped ([`Sim::tap_senses`]).
     pub(super) tap: Option<Vec<Senses>>,
     /// Recorded `Senses` handed to the onboard side instead of the live ones
@@ -135,6 +140,7 @@ impl Brain {
             blind_unsafe_s: 0.0,
             safe_after_s,
             last_nav: None,
+            last_events: ControlEvents::default(),
             tap: None,
             replay: None,
         }
@@ -277,6 +283,12 @@ impl Sim<'_> {
             w.track = b.onboard.track(i).cloned();
         }
         b.last_nav = Some(senses.nav);
+        b.last_events = senses.events;
+        for (i, m) in &senses.estimates {
+            if let Some(w) = b.watches.get_mut(*i) {
+                w.last_measurement = Some(*m);
+            }
+        }
         if let Some(tap) = b.tap.as_mut() {
             tap.push(senses);
         }
