@@ -2,6 +2,7 @@
 //! parses arguments, dispatches, and turns errors into a one-line message and an exit code.
 
 mod cmd_batch;
+mod cmd_design;
 mod cmd_estimate;
 mod cmd_render;
 mod cmd_run;
@@ -33,6 +34,8 @@ enum Command {
     Run(cmd_run::Args),
     /// Run a Monte Carlo batch of a world (or merge shard outputs) and aggregate the results.
     Batch(cmd_batch::Args),
+    /// Search light patterns and wavelengths for a water, a camera and a range envelope.
+    Design(cmd_design::Args),
 }
 
 fn main() -> ExitCode {
@@ -43,6 +46,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => cmd_sweep::run(&args),
         Command::Run(args) => cmd_run::run(&args),
         Command::Batch(args) => cmd_batch::run(&args),
+        Command::Design(args) => cmd_design::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -127,7 +127,7 @@ struct RawFrame {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawCamera {
+pub(crate) struct RawCamera {
     width: u32,
     height: u32,
     fx: f64,
@@ -156,7 +156,7 @@ struct RawLaser {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawWater {
+pub(crate) struct RawWater {
     preset: Option<String>,
     attenuation_per_m: Option<f64>,
     scattering_per_m: Option<f64>,
@@ -184,7 +184,7 @@ enum RawVignetting {
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawSensor {
+pub(crate) struct RawSensor {
     seed: Option<u64>,
     exposure: Option<RawExposure>,
     auto_target: Option<f64>,
@@ -306,7 +306,7 @@ fn wavelength(src: &SourceFile, path: &[&str], value: f64) -> Result<f64, Schema
     }
 }
 
-fn camera(src: &SourceFile, c: &RawCamera) -> Result<Camera, SchemaError> {
+pub(crate) fn camera(src: &SourceFile, c: &RawCamera) -> Result<Camera, SchemaError> {
     for (key, v) in [("width", c.width), ("height", c.height)] {
         bounds::image_side(src, &["camera", key], v)?;
     }
@@ -448,7 +448,7 @@ fn parse_pattern(src: &SourceFile, at: &[&str], p: &RawPattern) -> Result<Patter
     Pattern::new(geometry, wavelength_nm, radiometry).map_err(|e| err(&[], e.to_string()))
 }
 
-fn water(src: &SourceFile, w: &RawWater, pattern_nm: f64) -> Result<Water, SchemaError> {
+pub(crate) fn water(src: &SourceFile, w: &RawWater, pattern_nm: f64) -> Result<Water, SchemaError> {
     let mut water = if let Some(name) = &w.preset {
         Water::preset(name).map_err(|e| src.error_at(&["water", "preset"], e.to_string()))?
     } else {
@@ -519,7 +519,7 @@ fn water(src: &SourceFile, w: &RawWater, pattern_nm: f64) -> Result<Water, Schem
     Ok(water)
 }
 
-fn sensor(src: &SourceFile, s: &RawSensor) -> Result<FrameSensor, SchemaError> {
+pub(crate) fn sensor(src: &SourceFile, s: &RawSensor) -> Result<FrameSensor, SchemaError> {
     let mut p = SensorParams::default();
     let target = match s.auto_target {
         Some(t) => {

@@ -3,6 +3,7 @@
 //! line and the key, and says what to change (see [`diag`]).
 
 pub mod bounds;
+pub mod design;
 pub mod diag;
 pub mod frame;
 pub mod monte_carlo;
