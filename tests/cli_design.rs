@@ -118,7 +118,7 @@ fn a_small_search_writes_every_output_and_its_best_pattern_estimates() {
     }
     // best.toml's [pattern] makes a frame file whose render `shoal estimate` reads back.
     let best_toml = std::fs::read_to_string(out.join("best.toml")).unwrap();
-    let pattern = &best_toml[best_toml.find("[pattern]").unwrap()..];
+    let pattern = &best_toml[best_toml.find("\n[pattern]\n").unwrap() + 1..];
     let frame = format!(
         "[camera]\nwidth = 1280\nheight = 720\nfx = 1000.0\nfy = 1000.0\ncx = 640.0\ncy = 360.0\n\n{pattern}\n\
          [water]\npreset = \"jerlov_I\"\n\n[pose]\nrotation = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\ntranslation = [0.2, 0.1, 6.0]\n"

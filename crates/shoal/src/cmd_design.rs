@@ -208,11 +208,11 @@ fn best_toml(spec_path: &Path, v: &Verified, spec: &DesignSpec) -> String {
         v.verification.objective
     );
     for (table, extra) in [("lights", "position = [0.0, 0.0, 0.0]\n"), ("pattern", "")] {
-        let _ = write!(s, "[{table}]\nwavelength_nm = {}\n{extra}", c.wavelength_nm);
+        let _ = write!(s, "[{table}]\nwavelength_nm = {:?}\n{extra}", c.wavelength_nm);
         for ((o, d), p) in c.layout.lasers().iter().zip(&c.powers_w) {
             let _ = write!(
                 s,
-                "[[{table}.lasers]]\norigin = [{}, {}, {}]\ndirection = [{}, {}, {}]\npower_w = {p}\ndivergence_mrad = {}\n",
+                "[[{table}.lasers]]\norigin = [{:?}, {:?}, {:?}]\ndirection = [{:?}, {:?}, {:?}]\npower_w = {p:?}\ndivergence_mrad = {:?}\n",
                 o.x, o.y, o.z, d.x, d.y, d.z, c.divergence_mrad
             );
         }
@@ -282,7 +282,7 @@ fn plots(out: &Path, spec: &DesignSpec, r: &DesignReport) -> anyhow::Result<Vec<
             x_label: "range, m".into(),
             y_label: format!("{what} error, {unit}"),
             x_range: (lo - pad, hi + pad),
-            decades: (-3, 2),
+            decades: (-4, 2),
             series,
             bounds: vec![Bound {
                 value: tol,

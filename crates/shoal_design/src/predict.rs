@@ -18,6 +18,9 @@
 //! kept sections inverts to the pose covariance, and the 95th percentiles of the translation and
 //! rotation errors follow from it by a fixed set of normal draws.
 //!
+//! A pose needs three seen beams and every outlet in view (the estimator registers the lines to
+//! the lasers by their crossings near the outlets).
+//!
 //! This is a lower bound: the estimator adds what the bound leaves out (correlated residuals, its
 //! variance factor, the bias of graded beams), so the Monte Carlo check reports the ratio.
 
@@ -47,6 +50,10 @@ pub struct PredictParams {
     pub min_sections: usize,
     /// Beams needed for a pose (three: the estimator solves from three lines).
     pub min_beams: usize,
+    /// Require every outlet in view: the estimator registers the lines to the lasers by the
+    /// crossings near the outlets, and a pattern seen only by beams crossing the image's corners
+    /// is refused (as the Monte Carlo check shows for a docking rim at 1 m).
+    pub outlets_in_view: bool,
     /// Beams are followed until `e^(−c s)` falls below this.
     pub min_relative_power: f64,
     /// Normal draws for the percentiles.
@@ -62,6 +69,7 @@ impl Default for PredictParams {
             crossing_clearance_px: 8.0,
             min_sections: 15,
             min_beams: 3,
+            outlets_in_view: true,
             min_relative_power: 1e-3,
             draws: 2000,
         }
@@ -396,7 +404,12 @@ pub fn predict_point(
         covariance: None,
         min_beam_snr: min_snr,
     };
-    if seen < params.min_beams {
+    let outlet_hidden = pattern.geometry.lasers.iter().any(|l| {
+        spec.camera
+            .project(&(pose * l.origin))
+            .is_none_or(|u| !(u.x >= 0.0 && u.y >= 0.0 && u.x < w && u.y < h))
+    });
+    if seen < params.min_beams || (params.outlets_in_view && outlet_hidden) {
         return Ok(unavailable);
     }
     let Some(cov) = fisher.try_inverse() else {
