@@ -208,7 +208,11 @@ fn best_toml(spec_path: &Path, v: &Verified, spec: &DesignSpec) -> String {
         v.verification.objective
     );
     for (table, extra) in [("lights", "position = [0.0, 0.0, 0.0]\n"), ("pattern", "")] {
-        let _ = write!(s, "[{table}]\nwavelength_nm = {:?}\n{extra}", c.wavelength_nm);
+        let _ = write!(
+            s,
+            "[{table}]\nwavelength_nm = {:?}\n{extra}",
+            c.wavelength_nm
+        );
         for ((o, d), p) in c.layout.lasers().iter().zip(&c.powers_w) {
             let _ = write!(
                 s,
