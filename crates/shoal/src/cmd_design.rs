@@ -434,6 +434,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         "best": verified_json(best, &spec),
         "paper_pattern": verified_json(&report.paper, &spec),
         "verified": report.verified.iter().map(|v| verified_json(v, &spec)).collect::<Vec<_>>(),
+        "best_is_paper": report.best_is_paper(),
         "improvement": report.improvement,
         "improvement_where_both_answer": both_answer(&spec, best, &report.paper),
         "prediction_check": ratios,
@@ -446,6 +447,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     .with_context(|| format!("{}: cannot write the file", summary_path.display()))?;
     let figures = plots(&args.out, &spec, &report)?;
     let b = &best.candidate;
+    if report.best_is_paper() {
+        println!(
+            "no verified candidate beats the paper's pattern on {} ({:.4} measured); best.toml holds the paper's pattern",
+            spec.objective.kind.as_str(),
+            report.paper.verification.objective
+        );
+    }
     println!(
         "best: {} nm, θ = {}°, outlets ±{:.3} × ±{:.3} m, tilt {}°, split {}: {} = {:.4} measured ({:.4} predicted); the paper's pattern {:.4}: {:.2}× better",
         b.wavelength_nm,

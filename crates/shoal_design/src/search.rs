@@ -42,15 +42,33 @@ pub struct DesignReport {
     /// The paper's pattern, predicted and measured.
     pub paper: Verified,
     /// How much better the best measured design is than the paper's pattern on the objective
-    /// (the paper's error over the best's; for `max_range_m` the best's range over the paper's).
+    /// (the paper's error over the best's; for `max_range_m` the best's range over the paper's);
+    /// 1 when the paper's pattern is the best.
     pub improvement: f64,
+    /// The objective the report was ranked on.
+    pub objective: crate::Objective,
 }
 
 impl DesignReport {
-    /// The best design (by the Monte Carlo check).
+    /// The best design by the Monte Carlo check, the paper's pattern included: when no verified
+    /// candidate beats it, the paper's pattern is the answer (and the improvement is 1).
     #[must_use]
     pub fn best(&self) -> &Verified {
-        self.verified.first().unwrap_or(&self.paper)
+        match self.verified.first() {
+            Some(v) if !self.objective_better(&self.paper, v) => v,
+            _ => &self.paper,
+        }
+    }
+
+    /// Whether the paper's pattern is the best measured design.
+    #[must_use]
+    pub fn best_is_paper(&self) -> bool {
+        self.best().candidate.is_paper()
+    }
+
+    fn objective_better(&self, a: &Verified, b: &Verified) -> bool {
+        self.objective
+            .better(a.verification.objective, b.verification.objective)
     }
 }
 
@@ -193,16 +211,75 @@ pub fn run_design(
             a.candidate.id.cmp(&b.candidate.id)
         }
     });
-    let best = verified
-        .first()
-        .map_or(paper.verification.objective, |v| v.verification.objective);
-    let improvement = obj.improvement(best, paper.verification.objective);
-    Ok(DesignReport {
+    let mut report = DesignReport {
         candidates,
         predictions,
         ranking,
         verified,
         paper,
-        improvement,
-    })
+        improvement: 1.0,
+        objective: obj,
+    };
+    report.improvement = obj.improvement(
+        report.best().verification.objective,
+        report.paper.verification.objective,
+    );
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{Carrier, Objective, OutletLimit, Source};
+
+    fn verified(c: Candidate, measured: f64) -> Verified {
+        Verified {
+            candidate: c,
+            prediction: Prediction {
+                points: Vec::new(),
+                objective: measured / 2.0,
+            },
+            verification: Verification {
+                points: Vec::new(),
+                objective: measured,
+            },
+        }
+    }
+
+    #[test]
+    fn the_papers_pattern_is_the_answer_when_no_candidate_beats_it() {
+        let carrier = Carrier {
+            outlets: OutletLimit::Rim { radius_m: 0.5 },
+            lasers: 4,
+            sources: vec![Source {
+                wavelength_nm: 450.0,
+                max_power_w: 0.1,
+                divergence_mrad: 1.0,
+            }],
+            total_power_w: 0.2,
+        };
+        let paper = candidate::paper_baseline(&carrier, 0.72);
+        let mut other = paper.clone();
+        other.id = 7;
+        let objective = Objective {
+            kind: crate::ObjectiveKind::P95TranslationPct,
+            tolerance_translation_pct: 1.0,
+            tolerance_rotation_deg: 3.0,
+            unavailable_penalty: 10.0,
+        };
+        let mut r = DesignReport {
+            candidates: Vec::new(),
+            predictions: Vec::new(),
+            ranking: Vec::new(),
+            verified: vec![verified(other, 1.0)],
+            paper: verified(paper, 0.01),
+            improvement: 1.0,
+            objective,
+        };
+        assert!(r.best_is_paper());
+        assert!(r.best().candidate.is_paper());
+        r.verified[0].verification.objective = 0.005;
+        assert!(!r.best_is_paper());
+        assert_eq!(r.best().candidate.id, 7);
+    }
 }
