@@ -58,6 +58,14 @@ fn opt(x: Option<f64>) -> String {
     x.map(|v| format!("{v}")).unwrap_or_default()
 }
 
+/// The envelope's distinct ranges, ascending.
+fn distinct_ranges(spec: &DesignSpec) -> Vec<f64> {
+    let mut r: Vec<f64> = spec.envelope.points.iter().map(|p| p.range_m).collect();
+    r.sort_by(f64::total_cmp);
+    r.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    r
+}
+
 /// The worst (largest) value per distinct range, `None` where any point of that range has none.
 fn worst_per_range(
     spec: &DesignSpec,
@@ -141,8 +149,7 @@ fn write_csv(path: &Path, spec: &DesignSpec, r: &DesignReport) -> anyhow::Result
     let mut s = String::from(
         "id,rank,wavelength_nm,theta_deg,half_x_m,half_y_m,tilt_deg,power_split,total_power_w,predicted_objective,predicted_availability,measured_objective",
     );
-    let ranges = worst_per_range(spec, spec.envelope.points.iter().map(|_| None));
-    for (range, _) in &ranges {
+    for range in distinct_ranges(spec) {
         let _ = write!(
             s,
             ",predicted_p95_translation_pct_{range}m,predicted_p95_rotation_deg_{range}m"
@@ -226,10 +233,10 @@ fn best_toml(spec_path: &Path, v: &Verified, spec: &DesignSpec) -> String {
 }
 
 fn plots(out: &Path, spec: &DesignSpec, r: &DesignReport) -> anyhow::Result<Vec<PathBuf>> {
-    let ranges: Vec<f64> = spec.envelope.points.iter().map(|p| p.range_m).collect();
+    let ranges = distinct_ranges(spec);
     let (lo, hi) = (
-        ranges.iter().copied().fold(f64::INFINITY, f64::min),
-        ranges.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ranges.first().copied().unwrap_or(0.0),
+        ranges.last().copied().unwrap_or(0.0),
     );
     let pad = ((hi - lo) * 0.05).max(0.5);
     let mut designs: Vec<(&Verified, RGBColor)> = r

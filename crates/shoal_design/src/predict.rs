@@ -354,7 +354,6 @@ pub fn predict_point(
             if sum <= 0.0 {
                 continue;
             }
-            let centre: f64 = profile.iter().map(|p| p.0 * (p.1 - bg)).sum::<f64>() / sum;
             let noise: f64 = profile.iter().map(|p| p.2).sum::<f64>().sqrt();
             let snr = sum / noise;
             if snr < params.min_section_snr {
@@ -363,18 +362,15 @@ pub fn predict_point(
             // The Cramér–Rao bound of the beam's offset along the section: the information of
             // each pixel is the squared slope of its expected signal over its variance.
             let mut info_c = 0.0;
-            for o in -half..=half {
+            for &(o, _, var) in &profile {
                 let at = |x: f64| e.sample(u + n * x).map_or(0.0, |sv| sv.0);
-                let o = f64::from(o);
                 let slope = at(o + 0.5) - at(o - 0.5);
-                let var = e.sample(u + n * o).map_or(f64::INFINITY, |sv| sv.1);
                 info_c += slope * slope / var;
             }
             if info_c <= 0.0 {
                 continue;
             }
             let var_c = 1.0 / info_c;
-            let _ = centre;
             let mut jac = Vector6::zeros();
             for (j, pp) in perturbed_poses.iter().enumerate() {
                 let Some(u2) = spec.camera.project(&(pp * xp)) else {
@@ -388,9 +384,8 @@ pub fn predict_point(
         if snrs.len() >= params.min_sections {
             seen += 1;
             fisher += info;
-            let mut s = snrs.clone();
-            s.sort_by(f64::total_cmp);
-            let median = s[s.len() / 2];
+            snrs.sort_by(f64::total_cmp);
+            let median = snrs[snrs.len() / 2];
             min_snr = Some(min_snr.map_or(median, |m: f64| m.min(median)));
         }
     }

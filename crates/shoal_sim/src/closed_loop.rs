@@ -119,6 +119,14 @@ pub struct Sim<'w> {
     min_separation: Option<(f64, f64, usize, usize)>,
 }
 
+/// The error of a closed-loop request about an open-loop vehicle.
+fn open_loop(name: &str) -> SimError {
+    SimError::Control {
+        vehicle: name.to_string(),
+        message: "the vehicle runs open loop; give it a role (leader, follower, docking) in the world file".into(),
+    }
+}
+
 /// splitmix64: decorrelated seeds from (world seed, stream, index).
 fn mix(seed: u64, a: u64, b: u64) -> u64 {
     let mut z = seed
@@ -188,17 +196,9 @@ impl<'w> Sim<'w> {
         name: &str,
         controller: Box<dyn Controller>,
     ) -> Result<(), SimError> {
-        let Some(k) = self.world.vehicles.iter().position(|v| v.name == name) else {
-            return Err(SimError::Control {
-                vehicle: name.to_string(),
-                message: "no such vehicle in the world".into(),
-            });
-        };
+        let k = self.vehicle_index(name)?;
         let Some(brain) = self.vehicles[k].brain.as_mut() else {
-            return Err(SimError::Control {
-                vehicle: name.to_string(),
-                message: "the vehicle runs open loop; give it a role (leader, follower, docking) in the world file".into(),
-            });
+            return Err(open_loop(name));
         };
         brain.onboard.set_controller(controller);
         Ok(())

@@ -112,18 +112,20 @@ class _VehicleEnv(gym.Env):
 
     def __init__(
         self,
+        probe: Sim,
         world_path: os.PathLike,
         vehicle: str,
         randomize: bool,
         action_period_s: float,
         max_episode_s: Optional[float],
     ) -> None:
+        """``probe``: a simulation of the world, built once by the subclass (which reads the
+        roles from it), for the actuators, the step and what the vehicle watches."""
         super().__init__()
         self.world_path = os.fspath(world_path)
         self.vehicle = vehicle
         self.randomize = randomize
         self.max_episode_s = max_episode_s
-        probe = Sim(self.world_path, duration_s=max_episode_s)
         if vehicle not in probe.vehicles:
             raise ValueError(f"{self.world_path}: no vehicle `{vehicle}`; it has {probe.vehicles}")
         self._layout = probe.actuators(vehicle)
@@ -168,6 +170,12 @@ class _VehicleEnv(gym.Env):
         sim.set_controller(self.vehicle, self._controller)
         return sim
 
+    def _start(self, seed: Optional[int]) -> None:
+        """Seed the environment's generator, zero the held action, build the episode's sim."""
+        super().reset(seed=seed)
+        self._demand = self._demand_of(np.zeros(self.action_space.shape, dtype=np.float32))
+        self._sim = self._new_sim()
+
     def _observe(self) -> np.ndarray:
         return _features(self.sim.observation(self.vehicle))
 
@@ -206,13 +214,13 @@ class DockingEnv(_VehicleEnv):
         rim_penalty: float = -20.0,
         give_up_penalty: float = -20.0,
     ) -> None:
+        probe = Sim(world_path, duration_s=max_episode_s)
         if vehicle is None:
-            roles = Sim(world_path, duration_s=max_episode_s).roles
-            docking = [n for n, r in roles.items() if r == "docking"]
+            docking = [n for n, r in probe.roles.items() if r == "docking"]
             if not docking:
                 raise ValueError(f"{os.fspath(world_path)}: no docking vehicle in this world")
             vehicle = docking[0]
-        super().__init__(world_path, vehicle, randomize, action_period_s, max_episode_s)
+        super().__init__(probe, world_path, vehicle, randomize, action_period_s, max_episode_s)
         self.give_up_distance_m = give_up_distance_m
         self.progress_weight = progress_weight
         self.capture_reward = capture_reward
@@ -238,9 +246,7 @@ class DockingEnv(_VehicleEnv):
     def reset(
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        super().reset(seed=seed)
-        self._demand = self._demand_of(np.zeros(self.action_space.shape, dtype=np.float32))
-        self._sim = self._new_sim()
+        self._start(seed)
         d = self._docking_truth()
         self._distance = d["distance_m"]
         return self._observe(), self._info(self.sim.time, d)
@@ -292,13 +298,14 @@ class FormationEnv(_VehicleEnv):
         give_up_range_error_m: float = 30.0,
         give_up_penalty: float = -20.0,
     ) -> None:
-        roles = Sim(world_path, duration_s=max_episode_s).roles
+        probe = Sim(world_path, duration_s=max_episode_s)
+        roles = probe.roles
         if roles.get(follower) != "follower":
             raise ValueError(
                 f"{os.fspath(world_path)}: `{follower}` is not a follower; followers: "
                 f"{[n for n, r in roles.items() if r == 'follower']}"
             )
-        super().__init__(world_path, follower, randomize, action_period_s, max_episode_s)
+        super().__init__(probe, world_path, follower, randomize, action_period_s, max_episode_s)
         self.bearing_scale_m = bearing_scale_m
         self.collision_distance_m = collision_distance_m
         self.collision_penalty = collision_penalty
@@ -323,9 +330,7 @@ class FormationEnv(_VehicleEnv):
     def reset(
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        super().reset(seed=seed)
-        self._demand = self._demand_of(np.zeros(self.action_space.shape, dtype=np.float32))
-        self._sim = self._new_sim()
+        self._start(seed)
         return self._observe(), self._info()
 
     def step(self, action: np.ndarray) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:

@@ -226,10 +226,7 @@ impl Sim<'_> {
         let k = self.vehicle_index(name)?;
         let v = &self.world.vehicles[k];
         let Some(b) = &self.vehicles[k].brain else {
-            return Err(SimError::Control {
-                vehicle: name.to_string(),
-                message: "the vehicle runs open loop; give it a role (leader, follower, docking) in the world file".into(),
-            });
+            return Err(super::open_loop(name));
         };
         let p = &v.vehicle.params;
         Ok(match &b.actuation {
