@@ -97,7 +97,8 @@ fn bench(c: &mut Criterion) {
     // quarter window around the first pattern (1/16 of the pixels), and the coastal water version.
     let mut ms = c.benchmark_group("render_1080p_multiple_scattering_1_thread");
     ms.sample_size(20);
-    let scene = two_patterns();
+    let mut scene = two_patterns();
+    scene.water.multiple_scattering = true;
     ms.bench_function("two_patterns_8_beams", |b| {
         b.iter(|| pool.install(|| render(&scene, &cam, &sensor, 1)));
     });
@@ -112,7 +113,7 @@ fn bench(c: &mut Criterion) {
             pool.install(|| render_roi(&scene, &cam, &sensor, 1, roi, &RenderOptions::default()))
         });
     });
-    let mut coastal = two_patterns();
+    let mut coastal = scene.clone();
     coastal.water.attenuation_per_m = 0.4;
     coastal.water.scattering_per_m = 0.32;
     coastal.water.reference_nm = 450.0;

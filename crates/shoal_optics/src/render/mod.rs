@@ -30,6 +30,7 @@
 //! and rendered in parallel with rayon; results do not depend on the thread count.
 
 pub mod halo;
+pub mod halo_table;
 pub mod special;
 
 use image::RgbImage;
@@ -70,6 +71,9 @@ pub struct RenderOptions {
     pub halo_band_widths: f64,
     /// Highest order of scattering summed in the halo.
     pub max_scattering_orders: u32,
+    /// Tabulate each beam's halo ([`halo_table`]) instead of evaluating it at every pixel;
+    /// `None` evaluates it exactly everywhere (slow; for checking the table).
+    pub halo_table: Option<halo_table::HaloTableSpacing>,
 }
 
 impl Default for RenderOptions {
@@ -82,6 +86,7 @@ impl Default for RenderOptions {
             max_halo_px: 160.0,
             halo_band_widths: 6.0,
             max_scattering_orders: 200,
+            halo_table: Some(halo_table::HaloTableSpacing::default()),
         }
     }
 }
@@ -157,6 +162,8 @@ struct Context<'a> {
     /// `[beam][roi row]` → the halo band's column interval (empty vectors without multiple
     /// scattering).
     halo_rows: Vec<Vec<(i32, i32)>>,
+    /// `[beam]` → its tabulated halo, when it has one.
+    halo_tables: Vec<Option<halo_table::HaloTable>>,
     hulls: Vec<PreparedHull>,
     /// `[hull]` → absolute pixel rectangle `(x0, y0, x1, y1)` inclusive (within the image).
     hull_rects: Vec<(i32, i32, i32, i32)>,
@@ -256,6 +263,7 @@ impl<'a> Context<'a> {
             beams,
             beam_rows: Vec::new(),
             halo_rows: Vec::new(),
+            halo_tables: Vec::new(),
             hulls,
             hull_rects: Vec::new(),
             hull_layers: Vec::new(),
@@ -277,6 +285,7 @@ impl<'a> Context<'a> {
                 }
             })
             .collect();
+        ctx.halo_tables = (0..ctx.beams.len()).map(|i| ctx.halo_table(i)).collect();
         ctx.hull_rects = ctx.hulls.iter().map(|h| ctx.hull_rect(h)).collect();
         ctx.hull_layers = (0..ctx.hulls.len())
             .map(|k| ctx.hull_layer(&scene.water, k, sensor.defocus_sigma_px))
@@ -420,6 +429,18 @@ impl<'a> Context<'a> {
         self.rasterise_band(i, pad_n, m_world, &|beam, s, z| self.band_px(beam, s, z))
     }
 
+    /// Beam `i`'s tabulated halo over the arc its band can reach in the ROI.
+    fn halo_table(&self, i: usize) -> Option<halo_table::HaloTable> {
+        let beam = &self.beams[i];
+        let spacing = self.opts.halo_table?;
+        if !beam.ms || beam.power_w <= 0.0 || beam.b <= 0.0 {
+            return None;
+        }
+        let pad_n = self.opts.max_halo_px * self.inv_f;
+        let arc = self.clip_arc(beam, pad_n, 0.0, -beam.s_end)?;
+        halo_table::HaloTable::build(beam, self.inv_f, self.blur2, &self.opts, spacing, arc)
+    }
+
     /// The band where beam `i`'s multiple-scattering halo is evaluated, per ROI row.
     fn rasterise_halo(&self, i: usize) -> Vec<(i32, i32)> {
         let pad_n = self.opts.max_halo_px * self.inv_f;
@@ -428,25 +449,19 @@ impl<'a> Context<'a> {
         })
     }
 
-    /// The band of half-width `band(beam, s, z)` pixels around beam `i`, its arc clipped to the
-    /// frustum widened by `pad_n` (normalised) plus `m_world` (m).
-    fn rasterise_band(
+    /// The arc `s ∈ [s_from, s_end]` of a beam clipped to the ROI's frustum widened by `pad_n`
+    /// (normalised) plus `m_world` (m) and to the near plane (Liang–Barsky); `None` when nothing
+    /// is left.
+    fn clip_arc(
         &self,
-        i: usize,
+        beam: &PreparedBeam,
         pad_n: f64,
         m_world: f64,
-        band: &dyn Fn(&PreparedBeam, f64, f64) -> f64,
-    ) -> Vec<(i32, i32)> {
-        let roi = self.roi;
-        let mut rows = vec![(i32::MAX, i32::MIN); roi.height as usize];
-        let beam = &self.beams[i];
-        if beam.power_w <= 0.0 || beam.b <= 0.0 {
-            return rows;
-        }
-        // Clip s ∈ [0, s_end] to the frustum widened by the band (Liang–Barsky).
+        s_from: f64,
+    ) -> Option<(f64, f64)> {
         let (xl, xh, yl, yh) = self.normalised_bounds();
         let (o, d) = (beam.origin, beam.dir);
-        let mut lo = 0.0_f64;
+        let mut lo = s_from;
         let mut hi = beam.s_end;
         // Each constraint: n·p − offset ≤ 0 with p = o + s d.
         let planes = [
@@ -473,7 +488,7 @@ impl<'a> Context<'a> {
             let fd = n.dot(&d);
             if fd.abs() < 1e-15 {
                 if f0 > 0.0 {
-                    return rows;
+                    return None;
                 }
                 continue;
             }
@@ -484,9 +499,31 @@ impl<'a> Context<'a> {
                 lo = lo.max(t);
             }
             if lo >= hi {
-                return rows;
+                return None;
             }
         }
+        Some((lo, hi))
+    }
+
+    /// The band of half-width `band(beam, s, z)` pixels around beam `i`, its arc clipped to the
+    /// frustum widened by `pad_n` (normalised) plus `m_world` (m).
+    fn rasterise_band(
+        &self,
+        i: usize,
+        pad_n: f64,
+        m_world: f64,
+        band: &dyn Fn(&PreparedBeam, f64, f64) -> f64,
+    ) -> Vec<(i32, i32)> {
+        let roi = self.roi;
+        let mut rows = vec![(i32::MAX, i32::MIN); roi.height as usize];
+        let beam = &self.beams[i];
+        if beam.power_w <= 0.0 || beam.b <= 0.0 {
+            return rows;
+        }
+        let Some((lo, hi)) = self.clip_arc(beam, pad_n, m_world, 0.0) else {
+            return rows;
+        };
+        let (o, d) = (beam.origin, beam.dir);
         let pa = o + d * lo;
         let pb = o + d * hi;
         let (Some(qa), Some(qb)) = (
@@ -679,19 +716,26 @@ impl<'a> Context<'a> {
         let yi = y as i32;
         let ri = (y - self.roi.y0) as usize;
         let background = self.background(water, y);
-        // Collect intervals: beams, then hulls; merge.
-        let mut iv: Vec<(i32, i32)> = Vec::with_capacity(self.beams.len() + self.hulls.len());
+        // Intervals that need the per-pixel path (beams' core bands, the halo bands without a
+        // table, hulls), and the tabulated halo bands, added row-wise afterwards; merge.
+        let mut work: Vec<(i32, i32)> = Vec::with_capacity(self.beams.len() + self.hulls.len());
+        let mut tabulated: Vec<(i32, i32)> = Vec::new();
         for rows in &self.beam_rows {
             let r = rows[ri];
             if r.0 <= r.1 {
-                iv.push(r);
+                work.push(r);
             }
         }
-        for rows in &self.halo_rows {
+        let by_rows = self.camera.distortion.is_none();
+        for (k, rows) in self.halo_rows.iter().enumerate() {
             if let Some(&r) = rows.get(ri)
                 && r.0 <= r.1
             {
-                iv.push(r);
+                if by_rows && matches!(self.halo_tables.get(k), Some(Some(_))) {
+                    tabulated.push(r);
+                } else {
+                    work.push(r);
+                }
             }
         }
         let (c0, c1) = (
@@ -702,28 +746,108 @@ impl<'a> Context<'a> {
             let rect = layer.rect;
             let (a, b) = (rect.0.max(c0), rect.2.min(c1));
             if yi >= rect.1 && yi <= rect.3 && a <= b {
-                iv.push((a, b));
+                work.push((a, b));
             }
         }
-        iv.sort_unstable();
-        let mut spans: Vec<(u32, u32)> = Vec::new();
-        for (a, b) in iv {
-            match spans.last_mut() {
-                Some(last) if a as i64 <= i64::from(last.1) + 1 => last.1 = last.1.max(b as u32),
-                _ => spans.push((a as u32, b as u32)),
-            }
-        }
+        let work = merge_intervals(work);
+        tabulated.extend(work.iter().map(|&(a, b)| (a as i32, b as i32)));
+        let spans = merge_intervals(tabulated);
         let n: usize = spans.iter().map(|(a, b)| (b - a + 1) as usize).sum();
         let mut values = Vec::with_capacity(n);
+        let mut w = 0;
         for &(a, b) in &spans {
             for x in a..=b {
-                values.push(self.pixel(x, y, ri, background));
+                while w < work.len() && work[w].1 < x {
+                    w += 1;
+                }
+                if w < work.len() && work[w].0 <= x {
+                    values.push(self.pixel(x, y, ri, background));
+                } else {
+                    values.push(background);
+                }
             }
         }
+        self.add_tabulated_halos(y, ri, &spans, &mut values);
         Row {
             background,
             spans,
             values,
+        }
+    }
+
+    /// Whether the row-wise pass ([`Self::add_tabulated_halos`]) adds beam `k`'s halo at this
+    /// pixel: the beam has a table, the pixel is outside its core band and outside every hull's
+    /// rectangle, and the camera has no distortion (the pass reads the columns' normalised x).
+    fn halo_by_rows(&self, k: usize, xi: i32, yi: i32, ri: usize) -> bool {
+        if self.camera.distortion.is_some() || !matches!(self.halo_tables.get(k), Some(Some(_))) {
+            return false;
+        }
+        let r = self.beam_rows[k][ri];
+        if xi >= r.0 && xi <= r.1 {
+            return false;
+        }
+        !self
+            .hull_rects
+            .iter()
+            .any(|h| xi >= h.0 && xi <= h.2 && yi >= h.1 && yi <= h.3)
+    }
+
+    /// Add the tabulated halos over their bands in one row, beam by beam (the pixels
+    /// [`Self::halo_by_rows`] leaves to this pass).
+    fn add_tabulated_halos(
+        &self,
+        y: u32,
+        ri: usize,
+        spans: &[(u32, u32)],
+        values: &mut [[f64; 3]],
+    ) {
+        if self.camera.distortion.is_some() {
+            return;
+        }
+        let k_int = self.camera.intrinsics;
+        let yn = (f64::from(y) - k_int.cy) / k_int.fy;
+        let yi = y as i32;
+        // Columns left to the per-pixel path: the hulls' rectangles on this row.
+        let hull_cols: Vec<(i32, i32)> = self
+            .hull_rects
+            .iter()
+            .filter(|h| yi >= h.1 && yi <= h.3 && h.0 <= h.2)
+            .map(|h| (h.0, h.2))
+            .collect();
+        let mut buf = Vec::new();
+        for (k, beam) in self.beams.iter().enumerate() {
+            let Some(Some(table)) = self.halo_tables.get(k) else {
+                continue;
+            };
+            let Some(&(h0, h1)) = self.halo_rows[k].get(ri) else {
+                continue;
+            };
+            if h0 > h1 {
+                continue;
+            }
+            let mut excluded = hull_cols.clone();
+            let core = self.beam_rows[k][ri];
+            if core.0 <= core.1 {
+                excluded.push(core);
+            }
+            let mut base = 0usize;
+            for &(a, b) in spans {
+                let (a, b) = (a as i32, b as i32);
+                for (lo, hi) in subtract(a.max(h0), b.min(h1), &excluded) {
+                    buf.resize((hi - lo + 1) as usize, 0.0);
+                    let xn = |col: i32| (f64::from(col) - k_int.cx) / k_int.fx;
+                    table.halo_along_row(yn, (lo, hi), &xn, &mut buf);
+                    let start = base + (lo - a) as usize;
+                    for (out, &h) in values[start..].iter_mut().zip(&buf) {
+                        if h > 0.0 {
+                            for (o, c) in out.iter_mut().zip(beam.rgb) {
+                                *o += h * c;
+                            }
+                        }
+                    }
+                }
+                base += (b - a + 1) as usize;
+            }
         }
     }
 
@@ -739,7 +863,12 @@ impl<'a> Context<'a> {
             }
         }
         let in_band = |rows: &Vec<(i32, i32)>| rows.get(ri).is_some_and(|r| xi >= r.0 && xi <= r.1);
-        let covered = self.beam_rows.iter().any(in_band) || self.halo_rows.iter().any(in_band);
+        // Whether any beam is evaluated here (a tabulated halo outside its core band is added by
+        // the row-wise pass instead).
+        let covered = (0..self.beams.len()).any(|k| {
+            in_band(&self.beam_rows[k])
+                || self.halo_rows.get(k).is_some_and(in_band) && !self.halo_by_rows(k, xi, yi, ri)
+        });
         if !covered {
             return out;
         }
@@ -756,11 +885,20 @@ impl<'a> Context<'a> {
             let r = rows[ri];
             let in_core = xi >= r.0 && xi <= r.1;
             if beam.ms {
-                if !self.halo_rows.get(k).is_some_and(in_band) && !in_core {
+                if !self.halo_rows.get(k).is_some_and(in_band) && !in_core
+                    || self.halo_by_rows(k, xi, yi, ri)
+                {
                     continue;
                 }
-                let (core_gain, halo) =
-                    halo::halo_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts);
+                let (core_gain, halo) = match self.halo_tables.get(k) {
+                    // A hull ends the line of sight: the halo is hidden when the beam passes
+                    // behind it (as in `halo_radiance`).
+                    Some(Some(_)) if l_max.is_finite() && closest_approach(beam, &v).l0 > l_max => {
+                        (0.0, 0.0)
+                    }
+                    Some(Some(table)) => table.lookup(v.x / v.z, v.y / v.z),
+                    _ => halo::halo_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts),
+                };
                 let direct = if in_core {
                     beam_radiance(beam, &v, l_max, self.inv_f, self.blur2, &self.opts)
                 } else {
@@ -786,6 +924,42 @@ impl<'a> Context<'a> {
         }
         out
     }
+}
+
+/// Sort and merge column intervals (touching ones join).
+fn merge_intervals(mut iv: Vec<(i32, i32)>) -> Vec<(u32, u32)> {
+    iv.sort_unstable();
+    let mut spans: Vec<(u32, u32)> = Vec::new();
+    for (a, b) in iv {
+        match spans.last_mut() {
+            Some(last) if a as i64 <= i64::from(last.1) + 1 => last.1 = last.1.max(b as u32),
+            _ => spans.push((a as u32, b as u32)),
+        }
+    }
+    spans
+}
+
+/// The parts of the column interval `[lo, hi]` outside every interval of `excluded`.
+fn subtract(lo: i32, hi: i32, excluded: &[(i32, i32)]) -> Vec<(i32, i32)> {
+    let mut parts = vec![(lo, hi)];
+    for &(a, b) in excluded {
+        let mut next = Vec::with_capacity(parts.len() + 1);
+        for (p, q) in parts {
+            if b < p || a > q {
+                next.push((p, q));
+                continue;
+            }
+            if a > p {
+                next.push((p, a - 1));
+            }
+            if b < q {
+                next.push((b + 1, q));
+            }
+        }
+        parts = next;
+    }
+    parts.retain(|&(p, q)| p <= q);
+    parts
 }
 
 /// Where the line of sight `l v` passes closest to a beam `o + s b`: the angle between them
