@@ -510,9 +510,8 @@ pub(crate) fn water(src: &SourceFile, w: &RawWater, pattern_nm: f64) -> Result<W
         veiling.vertical_gradient = finite(src, &["water", "veiling_gradient"], v)?;
     }
     water.veiling = veiling;
-    if let Some(ms) = w.multiple_scattering {
-        water.multiple_scattering = ms;
-    }
+    // Multiple scattering is on unless the file turns it off (docs/turbid-water.md).
+    water.multiple_scattering = w.multiple_scattering.unwrap_or(true);
     water
         .validate()
         .map_err(|e| src.error_at(&["water"], e.to_string()))?;

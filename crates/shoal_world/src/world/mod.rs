@@ -677,9 +677,8 @@ fn parse_water(src: &SourceFile, w: &RawWater) -> Result<Water, SchemaError> {
     if let Some(g) = w.phase_g {
         water.phase_g = finite(src, &["water", "phase_g"], g)?;
     }
-    if let Some(ms) = w.multiple_scattering {
-        water.multiple_scattering = ms;
-    }
+    // Multiple scattering is on unless the file turns it off (docs/turbid-water.md).
+    water.multiple_scattering = w.multiple_scattering.unwrap_or(true);
     water
         .validate()
         .map_err(|e| src.error_at(&["water"], e.to_string()))?;
