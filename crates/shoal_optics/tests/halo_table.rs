@@ -12,26 +12,10 @@ use shoal_math::pose::pose_from_matrix;
 use shoal_math::{Camera, Intrinsics, PatternGeometry, Pose};
 use shoal_optics::laser::{LaserRadiometry, Pattern};
 use shoal_optics::render::{RenderOptions, Roi, render_radiance_roi};
-use shoal_optics::water::{Veiling, Water};
-use shoal_optics::{HullSilhouette, Scene, SensorParams};
+use shoal_optics::{HullSilhouette, Scene};
 
-fn water(c: f64) -> Water {
-    let mut w = Water::new(c, 0.8 * c, 450.0).unwrap();
-    w.phase_g = 0.92;
-    w.veiling = Veiling {
-        radiance_w_m2_sr: 0.0,
-        ..Veiling::default()
-    };
-    w.multiple_scattering = true;
-    w
-}
-
-fn sensor() -> SensorParams {
-    SensorParams {
-        noise: false,
-        ..SensorParams::default()
-    }
-}
+mod common;
+use common::{sensor, water};
 
 fn exact() -> RenderOptions {
     RenderOptions {
@@ -49,7 +33,7 @@ fn beams(c: f64, rays: &[(Point3<f64>, Vector3<f64>)]) -> Scene {
     radiometry.last_mut().unwrap().power_w = 0.0;
     let p = Pattern::new(g, 450.0, radiometry).unwrap();
     Scene {
-        water: water(c),
+        water: water(c, true),
         patterns: vec![(p, Pose::identity())],
         hulls: vec![],
     }

@@ -17,36 +17,17 @@ use nalgebra::{Point3, Vector3};
 use shoal_math::{Camera, Intrinsics, Pose};
 use shoal_optics::laser::{LaserRadiometry, Pattern};
 use shoal_optics::reference::{ReferenceOptions, render_reference};
-use shoal_optics::water::{Veiling, Water};
-use shoal_optics::{PhaseFunction, Scene, SensorParams, render_radiance};
+use shoal_optics::{PhaseFunction, Scene, render_radiance};
+
+mod common;
+use common::{G, WAVELENGTH_NM, sensor, water};
 
 const WIDTH: u32 = 640;
 const HEIGHT: u32 = 480;
 const FOCAL_PX: f64 = 1400.0;
-const WAVELENGTH_NM: f64 = 450.0;
-const G: f64 = 0.92;
-const ALBEDO: f64 = 0.8;
 
 fn camera(w: u32, h: u32) -> Camera {
     Camera::pinhole(Intrinsics::centred(w, h, FOCAL_PX)).unwrap()
-}
-
-fn water(c: f64, multiple_scattering: bool) -> Water {
-    let mut w = Water::new(c, ALBEDO * c, WAVELENGTH_NM).unwrap();
-    w.phase_g = G;
-    w.veiling = Veiling {
-        radiance_w_m2_sr: 0.0,
-        ..Veiling::default()
-    };
-    w.multiple_scattering = multiple_scattering;
-    w
-}
-
-fn sensor() -> SensorParams {
-    SensorParams {
-        noise: false,
-        ..SensorParams::default()
-    }
 }
 
 /// How the beam is seen.

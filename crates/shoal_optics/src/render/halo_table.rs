@@ -247,27 +247,24 @@ impl HaloTable {
             }
             ds.max(0.05 * h)
         };
-        let mut up = vec![0.0];
-        let mut s = 0.0;
-        while s < beam.s_end {
-            s = (s + step(s)).min(beam.s_end);
-            up.push(s);
-            if up.len() > MAX_STATIONS {
-                return None;
+        // Walk from the outlet to `limit` in the direction `sign`, the outlet excluded (`counted`
+        // stations already count toward the cap: the outlet, for the walk up the beam).
+        let walk = |sign: f64, limit: f64, counted: usize| -> Option<Vec<f64>> {
+            let mut out = Vec::new();
+            let mut s = 0.0_f64;
+            while sign * s < sign * limit {
+                s = sign * (sign * (s + sign * step(s))).min(sign * limit);
+                out.push(s);
+                if out.len() + counted > MAX_STATIONS {
+                    return None;
+                }
             }
-        }
-        let mut down = Vec::new();
-        let mut s = 0.0;
-        while s > s_min {
-            s = (s - step(s)).max(s_min);
-            down.push(s);
-            if down.len() > MAX_STATIONS {
-                return None;
-            }
-        }
-        down.reverse();
-        down.extend(up);
-        let all = down;
+            Some(out)
+        };
+        let mut all = walk(-1.0, s_min, 0)?;
+        all.reverse();
+        all.push(0.0);
+        all.extend(walk(1.0, beam.s_end, 1)?);
         let first = all.partition_point(|&x| x < s_lo).saturating_sub(1);
         let last = (all.partition_point(|&x| x <= s_hi) + 1).min(all.len());
         (last >= first + 2).then(|| all[first..last].to_vec())

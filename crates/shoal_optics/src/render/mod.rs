@@ -164,6 +164,10 @@ struct Context<'a> {
     halo_rows: Vec<Vec<(i32, i32)>>,
     /// `[beam]` → its tabulated halo, when it has one.
     halo_tables: Vec<Option<halo_table::HaloTable>>,
+    /// `[beam]` → whether the row-wise pass ([`Context::add_tabulated_halos`]) adds its halo
+    /// outside the core band and the hulls' rectangles: it has a table and the camera no
+    /// distortion (the pass reads the columns' normalised x).
+    halo_rowwise: Vec<bool>,
     hulls: Vec<PreparedHull>,
     /// `[hull]` → absolute pixel rectangle `(x0, y0, x1, y1)` inclusive (within the image).
     hull_rects: Vec<(i32, i32, i32, i32)>,
@@ -264,6 +268,7 @@ impl<'a> Context<'a> {
             beam_rows: Vec::new(),
             halo_rows: Vec::new(),
             halo_tables: Vec::new(),
+            halo_rowwise: Vec::new(),
             hulls,
             hull_rects: Vec::new(),
             hull_layers: Vec::new(),
@@ -286,6 +291,12 @@ impl<'a> Context<'a> {
             })
             .collect();
         ctx.halo_tables = (0..ctx.beams.len()).map(|i| ctx.halo_table(i)).collect();
+        let undistorted = camera.distortion.is_none();
+        ctx.halo_rowwise = ctx
+            .halo_tables
+            .iter()
+            .map(|t| undistorted && t.is_some())
+            .collect();
         ctx.hull_rects = ctx.hulls.iter().map(|h| ctx.hull_rect(h)).collect();
         ctx.hull_layers = (0..ctx.hulls.len())
             .map(|k| ctx.hull_layer(&scene.water, k, sensor.defocus_sigma_px))
@@ -726,12 +737,11 @@ impl<'a> Context<'a> {
                 work.push(r);
             }
         }
-        let by_rows = self.camera.distortion.is_none();
         for (k, rows) in self.halo_rows.iter().enumerate() {
             if let Some(&r) = rows.get(ri)
                 && r.0 <= r.1
             {
-                if by_rows && matches!(self.halo_tables.get(k), Some(Some(_))) {
+                if self.halo_rowwise[k] {
                     tabulated.push(r);
                 } else {
                     work.push(r);
@@ -775,21 +785,19 @@ impl<'a> Context<'a> {
         }
     }
 
-    /// Whether the row-wise pass ([`Self::add_tabulated_halos`]) adds beam `k`'s halo at this
-    /// pixel: the beam has a table, the pixel is outside its core band and outside every hull's
-    /// rectangle, and the camera has no distortion (the pass reads the columns' normalised x).
-    fn halo_by_rows(&self, k: usize, xi: i32, yi: i32, ri: usize) -> bool {
-        if self.camera.distortion.is_some() || !matches!(self.halo_tables.get(k), Some(Some(_))) {
-            return false;
-        }
-        let r = self.beam_rows[k][ri];
-        if xi >= r.0 && xi <= r.1 {
-            return false;
-        }
-        !self
-            .hull_rects
+    /// Whether any hull's rectangle covers the pixel.
+    fn in_hull_rect(&self, xi: i32, yi: i32) -> bool {
+        self.hull_rects
             .iter()
             .any(|h| xi >= h.0 && xi <= h.2 && yi >= h.1 && yi <= h.3)
+    }
+
+    /// Whether the row-wise pass ([`Self::add_tabulated_halos`]) adds beam `k`'s halo at this
+    /// pixel: the beam is [`Context::halo_rowwise`], and the pixel is outside its core band and
+    /// outside every hull's rectangle (`in_hull`, from [`Self::in_hull_rect`]).
+    fn halo_by_rows(&self, k: usize, xi: i32, ri: usize, in_hull: bool) -> bool {
+        let r = self.beam_rows[k][ri];
+        self.halo_rowwise[k] && !in_hull && !(xi >= r.0 && xi <= r.1)
     }
 
     /// Add the tabulated halos over their bands in one row, beam by beam (the pixels
@@ -801,11 +809,10 @@ impl<'a> Context<'a> {
         spans: &[(u32, u32)],
         values: &mut [[f64; 3]],
     ) {
-        if self.camera.distortion.is_some() {
-            return;
-        }
         let k_int = self.camera.intrinsics;
         let yn = (f64::from(y) - k_int.cy) / k_int.fy;
+        // Columns outside the ROI are sampled too (the coarse samples sit on absolute columns).
+        let xn = |col: i32| (f64::from(col) - k_int.cx) / k_int.fx;
         let yi = y as i32;
         // Columns left to the per-pixel path: the hulls' rectangles on this row.
         let hull_cols: Vec<(i32, i32)> = self
@@ -819,6 +826,9 @@ impl<'a> Context<'a> {
             let Some(Some(table)) = self.halo_tables.get(k) else {
                 continue;
             };
+            if !self.halo_rowwise[k] {
+                continue;
+            }
             let Some(&(h0, h1)) = self.halo_rows[k].get(ri) else {
                 continue;
             };
@@ -835,7 +845,6 @@ impl<'a> Context<'a> {
                 let (a, b) = (a as i32, b as i32);
                 for (lo, hi) in subtract(a.max(h0), b.min(h1), &excluded) {
                     buf.resize((hi - lo + 1) as usize, 0.0);
-                    let xn = |col: i32| (f64::from(col) - k_int.cx) / k_int.fx;
                     table.halo_along_row(yn, (lo, hi), &xn, &mut buf);
                     let start = base + (lo - a) as usize;
                     for (out, &h) in values[start..].iter_mut().zip(&buf) {
@@ -863,11 +872,13 @@ impl<'a> Context<'a> {
             }
         }
         let in_band = |rows: &Vec<(i32, i32)>| rows.get(ri).is_some_and(|r| xi >= r.0 && xi <= r.1);
+        let in_hull = self.in_hull_rect(xi, yi);
         // Whether any beam is evaluated here (a tabulated halo outside its core band is added by
         // the row-wise pass instead).
         let covered = (0..self.beams.len()).any(|k| {
             in_band(&self.beam_rows[k])
-                || self.halo_rows.get(k).is_some_and(in_band) && !self.halo_by_rows(k, xi, yi, ri)
+                || self.halo_rows.get(k).is_some_and(in_band)
+                    && !self.halo_by_rows(k, xi, ri, in_hull)
         });
         if !covered {
             return out;
@@ -886,7 +897,7 @@ impl<'a> Context<'a> {
             let in_core = xi >= r.0 && xi <= r.1;
             if beam.ms {
                 if !self.halo_rows.get(k).is_some_and(in_band) && !in_core
-                    || self.halo_by_rows(k, xi, yi, ri)
+                    || self.halo_by_rows(k, xi, ri, in_hull)
                 {
                     continue;
                 }
