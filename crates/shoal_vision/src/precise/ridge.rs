@@ -1,7 +1,10 @@
 //! Sub-pixel beam lines on the intensity ridge. Around each coarse line the full-resolution image
 //! is cut into cross-sections one pixel apart along the line's major axis (columns for a
 //! near-horizontal line, rows otherwise). In each section the matched signal (excess colour along
-//! the target's signature, over a local baseline from the section's outer samples) gives the
+//! the target's signature, over a local baseline: a straight line through the means of the
+//! section's two outer flanks, so that a background sloping across the beam — the tail of a
+//! neighbouring beam near a crossing, a veiling or vignetting gradient — does not pull the
+//! centroid) gives the
 //! ridge centroid, the integrated signal `S` and the width. Sections whose summed colour is not
 //! the target's, that are too faint, or that come close to another beam (crossings would bias the
 //! centroid) are skipped. The centroids are fitted by weighted total least squares (weights `S²`,
@@ -33,6 +36,12 @@
 //!   `cos θ` of that across the beam). With `κ` nearly constant this offsets the whole line
 //!   alike, which the residuals cannot show: [`BeamLine::gradient_bias_px`], added as an
 //!   uncertainty of `d`.
+//! - **Sampling phase.** A ridge only a few tenths of a pixel wide (of the colour channels'
+//!   pitch: every second pixel on a Bayer mosaic) is sampled too coarsely for its centroid to be
+//!   unbiased: the centroid follows the sub-pixel phase of the samples (the first harmonic of the
+//!   Poisson sum of a sampled Gaussian). A line close to a pixel axis keeps nearly one phase along
+//!   its length, and the offset is common to the whole line; `sampling_bias` bounds its RMS, and
+//!   it is added in quadrature to the gradient term.
 
 use image::RgbImage;
 use nalgebra::{Matrix2, Vector2};
@@ -52,6 +61,14 @@ pub struct RidgeParams {
     pub width_sigmas: f64,
     /// Outer (baseline) samples on each side.
     pub baseline_samples: usize,
+    /// Baseline of a section: a straight line through the means of its two flanks (`true`), which
+    /// removes a background that changes across the beam (the tail of a neighbouring beam near a
+    /// crossing, a veiling gradient), or their common mean (`false`).
+    pub linear_baseline: bool,
+    /// Sampling pitch assumed for a colour image's channels, pixels: a Bayer mosaic samples each
+    /// colour every second pixel, whatever the demosaicking made of it afterwards. Grey images
+    /// use 1. Sets the sampling-phase bias of narrow ridges ([`sampling_bias`]).
+    pub colour_sampling_pitch_px: f64,
     /// Section acceptance: integrated signal above this many noise sigmas of the window sum.
     pub min_section_sigma: f64,
     /// Extra clearance kept from other beams, pixels.
@@ -81,6 +98,8 @@ impl Default for RidgeParams {
             max_half_width: 14.0,
             width_sigmas: 3.0,
             baseline_samples: 3,
+            linear_baseline: true,
+            colour_sampling_pitch_px: 2.0,
             min_section_sigma: 4.0,
             clearance_px: 3.0,
             min_sections: 12,
@@ -109,7 +128,8 @@ pub struct BeamLine {
     /// Integrated autocorrelation time of the whitened centroid residuals along the line, ≥ 1.
     pub correlation_factor: f64,
     /// Size of the offset of the whole line from the beam's axis that the beam's brightness
-    /// gradient causes in sections cut along a pixel axis, pixels.
+    /// gradient causes in sections cut along a pixel axis, combined (in quadrature) with the
+    /// sampling-phase offset of a narrow ridge ([`sampling_bias`]), pixels.
     pub gradient_bias_px: f64,
     /// End points of the supported part (on the line).
     pub a: Vector2<f64>,
@@ -286,10 +306,27 @@ pub fn refine(
             }
             let nbu = nb as usize;
             let mut base = [0f32; 3];
-            for v in values[..nbu].iter().chain(&values[values.len() - nbu..]) {
+            let mut left = [0f32; 3];
+            for v in &values[..nbu] {
+                for c in 0..3 {
+                    left[c] += v[c];
+                }
+            }
+            for v in &values[values.len() - nbu..] {
                 for c in 0..3 {
                     base[c] += v[c];
                 }
+            }
+            // Per-pixel slope across the section (right flank mean minus left flank mean over
+            // the distance between the flanks' centres), when the baseline is linear.
+            let slope: [f32; 3] = if params.linear_baseline {
+                let span = (2 * r + nb + 1) as f32;
+                std::array::from_fn(|c| (base[c] - left[c]) / nbu as f32 / span)
+            } else {
+                [0.0; 3]
+            };
+            for c in 0..3 {
+                base[c] += left[c];
             }
             let inv = 1.0 / (2 * nbu) as f32;
             let outer: Vec<f64> = values[..nbu]
@@ -304,7 +341,12 @@ pub fn refine(
             let mut sum_c = [0f32; 3];
             let (mut s0, mut s1, mut s2, mut peak) = (0f64, 0f64, 0f64, f64::MIN);
             for (j, v) in values[nbu..values.len() - nbu].iter().enumerate() {
-                let c = [v[0] - base[0], v[1] - base[1], v[2] - base[2]];
+                let x = (j as i64 - r) as f32;
+                let c = [
+                    v[0] - base[0] - slope[0] * x,
+                    v[1] - base[1] - slope[1] * x,
+                    v[2] - base[2] - slope[2] * x,
+                ];
                 for k in 0..3 {
                     sum_c[k] += c[k];
                 }
@@ -394,7 +436,13 @@ pub fn refine(
             t0: tmin - 2.0 * block,
             t1: tmax + 2.0 * block,
         };
-        let gradient_bias_px = gradient_bias(&sections, &fit.kept, dir, width);
+        let pitch = if matched.use_colour {
+            params.colour_sampling_pitch_px
+        } else {
+            1.0
+        };
+        let lock = sampling_bias(width, dir, tmax - tmin, pitch);
+        let gradient_bias_px = gradient_bias(&sections, &fit.kept, dir, width).hypot(lock);
         let mut signals: Vec<f64> = fit.kept.iter().map(|&i| sections[i].signal).collect();
         let mut snrs: Vec<f64> = fit
             .kept
@@ -423,6 +471,26 @@ pub fn refine(
         }
     }
     result
+}
+
+/// RMS offset of a whole line that the sampling phase of a narrow ridge leaves, pixels. The
+/// centroid of a Gaussian ridge of sigma `w` sampled every `p` pixels at sub-pixel phase `δ` is
+/// off by `4π p (w/p)² e^{−2π² (w/p)²} sin(2π δ / p)` (first harmonic of the Poisson sum; point
+/// samples, which bounds pixel-integrated ones). Along a line the phase moves by
+/// `length · sin α / p` cycles (`α` the angle to the nearer pixel axis); the offsets of its
+/// sections average to a `sinc` of that, and what is left is common to the whole line, so the
+/// residuals cannot show it.
+fn sampling_bias(width: f64, dir: Vector2<f64>, length: f64, pitch: f64) -> f64 {
+    use std::f64::consts::PI;
+    let q = (width / pitch).powi(2);
+    let amplitude = 4.0 * PI * pitch * q * (-2.0 * PI * PI * q).exp();
+    let cycles = length.max(0.0) * dir.x.abs().min(dir.y.abs()) / pitch;
+    let average = if cycles < 1e-9 {
+        1.0
+    } else {
+        ((PI * cycles).sin() / (PI * cycles)).abs()
+    };
+    amplitude * average / 2f64.sqrt()
 }
 
 /// The offset of the centroids from the beam's axis that a brightness gradient along the beam
@@ -608,6 +676,42 @@ fn robust_fit(sections: &[Section], params: &RidgeParams) -> Option<Fit> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The sampling-phase bias against a direct computation: the centroid of a Gaussian ridge
+    /// point-sampled every `p` pixels, over all sub-pixel phases, for a line along a pixel axis
+    /// (no averaging along it). The formula is the first harmonic only, so it agrees where the
+    /// higher ones are negligible (w/p ≥ 0.3).
+    #[test]
+    fn sampling_bias_matches_direct_centroids() {
+        for pitch in [1.0, 2.0] {
+            for ratio in [0.3, 0.4, 0.5] {
+                let w: f64 = ratio * pitch;
+                let phases = 400;
+                let mut sum2 = 0.0;
+                for k in 0..phases {
+                    let delta = pitch * f64::from(k) / f64::from(phases);
+                    let (mut s0, mut s1) = (0.0, 0.0);
+                    for j in -40..=40 {
+                        let x = f64::from(j) * pitch - delta;
+                        let v = (-0.5 * (x / w).powi(2)).exp();
+                        s0 += v;
+                        s1 += v * x;
+                    }
+                    sum2 += (s1 / s0).powi(2);
+                }
+                let rms = (sum2 / f64::from(phases)).sqrt();
+                let model = sampling_bias(w, Vector2::new(1.0, 0.0), 300.0, pitch);
+                assert!(
+                    (model / rms - 1.0).abs() < 0.1,
+                    "p {pitch} w {w}: {model} vs {rms}"
+                );
+            }
+        }
+        // A tilted line sweeps the phase and averages the offset away; a wide ridge has none.
+        let tilted = sampling_bias(0.6, Vector2::new(0.8, 0.6), 301.0, 2.0);
+        assert!(tilted < 0.01 * sampling_bias(0.6, Vector2::new(1.0, 0.0), 300.0, 2.0));
+        assert!(sampling_bias(2.0, Vector2::new(1.0, 0.0), 300.0, 1.0) < 1e-30);
+    }
 
     /// A Gaussian ridge of known line gives back that line to a small fraction of a pixel, with
     /// a covariance whose scale matches the actual error.
