@@ -4,8 +4,20 @@
 //! colour-rejection score that keeps another wavelength's beams out, and the removal of lens
 //! distortion by resampling the image onto an ideal pinhole grid (OpenCV `initUndistortRectifyMap`
 //! + `remap` with bilinear interpolation, written here in a few lines).
+//!
+//! **Colour groups.** The per-pixel test above passes light up to 45° off the signature, so a
+//! second pattern a few tens of nanometres away passes it too. Over a whole line the colour is
+//! known far better than per pixel: [`line_colour`] measures each refined line's mean excess colour
+//! (core minus the flanks, saturated pixels and other lines' crossings left out) and the standard
+//! error of its direction. [`select_by_colour`] joins lines whose colours agree within their
+//! errors (agglomerative, closest groups first), and when two groups differ it keeps the group
+//! whose colour lies nearest the signature, dropping the others only when they lie decisively
+//! farther from it. It runs only when more lines are found than the pattern has beams. A
+//! camera's true response differs from the modelled one by a few degrees of colour angle; two
+//! patterns are told apart as long as that mismatch is under half their separation.
 
 use image::RgbImage;
+use nalgebra::Vector2;
 use shoal_math::Camera;
 
 /// The colour signature of the target's light.
@@ -78,6 +90,260 @@ impl Matched {
     }
 }
 
+/// A refined line's colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineColour {
+    /// Mean excess colour of the line's core (pixel minus the local background), DN per sample.
+    pub rgb: [f64; 3],
+    /// One-sigma uncertainty of the colour's direction, radians (standard error from the
+    /// scatter of the samples).
+    pub angle_sigma: f64,
+    /// Samples along the line that were used.
+    pub samples: usize,
+}
+
+/// Parameters of the colour grouping ([`select_by_colour`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColourGroupParams {
+    /// Two colours agree when their directions lie within this many combined sigmas …
+    pub agree_sigmas: f64,
+    /// … or within this angle, radians (systematic differences between beams of one pattern:
+    /// blur, compression, demosaicking).
+    pub agree_floor: f64,
+    /// A group is dropped only when its angle to the signature exceeds the kept group's by this
+    /// many combined sigmas and by at least `agree_floor`.
+    pub decide_sigmas: f64,
+    /// Fewest samples for a line's colour to count.
+    pub min_samples: usize,
+    /// Smallest sigma of a line's colour direction, radians: a quantised (JPEG) line can have
+    /// identical samples and so no scatter at all.
+    pub min_angle_sigma: f64,
+    /// Fewest lines in the group kept for any other group to be dropped (three lines make a
+    /// pose; with fewer, nothing is dropped and registration decides).
+    pub min_kept: usize,
+}
+
+impl Default for ColourGroupParams {
+    fn default() -> Self {
+        Self {
+            agree_sigmas: 4.0,
+            agree_floor: 1.5f64.to_radians(),
+            decide_sigmas: 4.0,
+            min_samples: 12,
+            min_angle_sigma: 0.25f64.to_radians(),
+            min_kept: 3,
+        }
+    }
+}
+
+/// Mean excess colour along the segment `a`–`b` of a line of unit normal `normal`. Each sample,
+/// one pixel apart, sums the pixels within `core` pixels of the line (nearest pixel) and
+/// subtracts the mean of the flanks `core + 2 … core + 4` pixels out on both sides. Samples with a
+/// saturated pixel (≥ 250 in a channel) or within `core + 6` pixels of one of the `avoid` lines
+/// (`(normal, d)`: crossings mix colours) are skipped. `None` when fewer than `min_samples`
+/// remain or the mean has no positive signal.
+#[must_use]
+pub fn line_colour(
+    image: &RgbImage,
+    a: Vector2<f64>,
+    b: Vector2<f64>,
+    normal: Vector2<f64>,
+    core: f64,
+    avoid: &[(Vector2<f64>, f64)],
+    min_samples: usize,
+) -> Option<LineColour> {
+    let (w, h) = image.dimensions();
+    let raw = image.as_raw();
+    let stride = w as usize * 3;
+    let len = (b - a).norm();
+    if !(len >= 1.0) {
+        return None;
+    }
+    let dir = (b - a) / len;
+    let k = core.ceil().max(1.0) as i64;
+    let at = |p: Vector2<f64>| -> Option<[f64; 3]> {
+        let (x, y) = (p.x.round(), p.y.round());
+        if !(x >= 0.0 && y >= 0.0 && x < f64::from(w) && y < f64::from(h)) {
+            return None;
+        }
+        let i = y as usize * stride + x as usize * 3;
+        let px = [raw[i], raw[i + 1], raw[i + 2]];
+        if px.iter().any(|&c| c >= 250) {
+            return None;
+        }
+        Some(px.map(f64::from))
+    };
+    let keep_out = core + 6.0;
+    let mut samples: Vec<[f64; 3]> = Vec::new();
+    let steps = len.floor() as i64;
+    'sample: for s in 0..=steps {
+        let p = a + dir * s as f64;
+        if avoid.iter().any(|(n, d)| (n.dot(&p) - d).abs() < keep_out) {
+            continue;
+        }
+        let mut sum = [0.0; 3];
+        for o in -k..=k {
+            let Some(v) = at(p + normal * o as f64) else {
+                continue 'sample;
+            };
+            for c in 0..3 {
+                sum[c] += v[c];
+            }
+        }
+        let mut flank = [0.0; 3];
+        let mut nf = 0.0;
+        for o in (k + 2)..=(k + 4) {
+            for side in [-1.0, 1.0] {
+                let Some(v) = at(p + normal * (side * o as f64)) else {
+                    continue 'sample;
+                };
+                for c in 0..3 {
+                    flank[c] += v[c];
+                }
+                nf += 1.0;
+            }
+        }
+        let n_core = (2 * k + 1) as f64;
+        samples.push(std::array::from_fn(|c| sum[c] - n_core * flank[c] / nf));
+    }
+    let n = samples.len();
+    if n < min_samples.max(2) {
+        return None;
+    }
+    let nf = n as f64;
+    let mean: [f64; 3] = std::array::from_fn(|c| samples.iter().map(|s| s[c]).sum::<f64>() / nf);
+    let norm = mean.iter().map(|c| c * c).sum::<f64>().sqrt();
+    if !(norm > 0.0) || mean.iter().sum::<f64>() <= 0.0 {
+        return None;
+    }
+    // Scatter of the samples across the mean's direction → standard error of the direction.
+    let u = mean.map(|c| c / norm);
+    let perp: f64 = samples
+        .iter()
+        .map(|s| {
+            let along: f64 = (0..3).map(|c| (s[c] - mean[c]) * u[c]).sum();
+            (0..3)
+                .map(|c| (s[c] - mean[c] - along * u[c]).powi(2))
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / (nf - 1.0);
+    Some(LineColour {
+        rgb: mean,
+        angle_sigma: (perp / nf).sqrt() / norm,
+        samples: n,
+    })
+}
+
+/// Angle between two colour directions, radians.
+fn colour_angle(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let dot: f64 = (0..3).map(|c| a[c] * b[c]).sum();
+    let na = a.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let nb = b.iter().map(|c| c * c).sum::<f64>().sqrt();
+    (dot / (na * nb)).clamp(-1.0, 1.0).acos()
+}
+
+/// A group of lines of one colour: its members, the inverse-variance weighted mean of their
+/// colour directions (not normalised) and the sigma of that direction, radians.
+#[derive(Debug, Clone)]
+struct Group {
+    members: Vec<usize>,
+    sum: [f64; 3],
+    weight: f64,
+}
+
+impl Group {
+    fn sigma(&self) -> f64 {
+        1.0 / self.weight.sqrt()
+    }
+}
+
+/// Which lines to keep by their colour (`true` = keep): see the module doc. The groups are
+/// merged agglomeratively, closest pair first (in combined sigmas), while the closest pair's
+/// colours agree; a group's sigma shrinks as lines join, so two patterns whose lines scatter into
+/// each other's range one by one still separate as groups. Lines without a measured colour are
+/// kept; so is everything when the colours form one group, or when no group is decisively
+/// nearer the signature `unit` than another.
+#[must_use]
+pub fn select_by_colour(
+    colours: &[Option<LineColour>],
+    unit: [f32; 3],
+    params: &ColourGroupParams,
+) -> Vec<bool> {
+    let n = colours.len();
+    let mut keep = vec![true; n];
+    let mut groups: Vec<Group> = colours
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| {
+            let c = c.as_ref()?;
+            let norm = c.rgb.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let weight = 1.0 / c.angle_sigma.max(params.min_angle_sigma).powi(2);
+            Some(Group {
+                members: vec![i],
+                sum: c.rgb.map(|v| weight * v / norm),
+                weight,
+            })
+        })
+        .collect();
+    if groups.len() < 2 {
+        return keep;
+    }
+    loop {
+        let mut closest: Option<(usize, usize, f64)> = None;
+        for i in 0..groups.len() {
+            for j in i + 1..groups.len() {
+                let (a, b) = (&groups[i], &groups[j]);
+                let angle = colour_angle(&a.sum, &b.sum);
+                let combined = a.sigma().hypot(b.sigma());
+                let tol = (params.agree_sigmas * combined).max(params.agree_floor);
+                if angle <= tol {
+                    let score = angle / tol;
+                    if closest.is_none_or(|c| score < c.2) {
+                        closest = Some((i, j, score));
+                    }
+                }
+            }
+        }
+        let Some((i, j, _)) = closest else { break };
+        let b = groups.swap_remove(j);
+        let a = &mut groups[i];
+        a.members.extend(b.members);
+        for k in 0..3 {
+            a.sum[k] += b.sum[k];
+        }
+        a.weight += b.weight;
+    }
+    if groups.len() < 2 {
+        return keep;
+    }
+    // The group nearest the signature among those large enough to make a pose.
+    let signature = unit.map(f64::from);
+    let Some(best) = groups
+        .iter()
+        .filter(|g| g.members.len() >= params.min_kept)
+        .min_by(|a, b| {
+            colour_angle(&a.sum, &signature).total_cmp(&colour_angle(&b.sum, &signature))
+        })
+        .cloned()
+    else {
+        return keep;
+    };
+    let best_angle = colour_angle(&best.sum, &signature);
+    for g in &groups {
+        if g.members == best.members {
+            continue;
+        }
+        let margin = (params.decide_sigmas * g.sigma().hypot(best.sigma())).max(params.agree_floor);
+        if colour_angle(&g.sum, &signature) - best_angle > margin {
+            for &i in &g.members {
+                keep[i] = false;
+            }
+        }
+    }
+    keep
+}
+
 /// Whether every pixel has R = G = B (a grey image stored as RGB).
 #[must_use]
 pub fn is_grey(image: &RgbImage) -> bool {
@@ -146,6 +412,119 @@ mod tests {
         // Grey mode accepts anything bright.
         let g = Matched::new(s.rgb(450.0), false, 1.0);
         assert!(g.score(green) > 0.0);
+    }
+
+    /// A colour in the direction `deg` degrees from red towards green, with a direction sigma.
+    fn colour(deg: f64, sigma_deg: f64) -> Option<LineColour> {
+        let a = deg.to_radians();
+        Some(LineColour {
+            rgb: [100.0 * a.cos(), 100.0 * a.sin(), 0.0],
+            angle_sigma: sigma_deg.to_radians(),
+            samples: 100,
+        })
+    }
+
+    /// Four lines at the signature's colour and four of another pattern 8° away, interleaved:
+    /// the other four go, whatever their order.
+    #[test]
+    fn drops_a_decisively_farther_group() {
+        let params = ColourGroupParams::default();
+        let unit = [1.0, 0.0, 0.0];
+        let colours: Vec<_> = (0..8)
+            .map(|i| {
+                let jitter = 0.1 * f64::from(i % 3) - 0.1;
+                colour(if i % 2 == 0 { jitter } else { 8.0 + jitter }, 0.3)
+            })
+            .collect();
+        let keep = select_by_colour(&colours, unit, &params);
+        assert_eq!(keep, (0..8).map(|i| i % 2 == 0).collect::<Vec<_>>());
+        // Lines whose colour was not measured are kept.
+        let mut with_none = colours.clone();
+        with_none[1] = None;
+        assert!(select_by_colour(&with_none, unit, &params)[1]);
+    }
+
+    /// Nothing is dropped when the colours agree within their errors, when the groups are not
+    /// decisively apart, or when the nearer group is too small to make a pose.
+    #[test]
+    fn keeps_everything_when_undecided() {
+        let params = ColourGroupParams::default();
+        let unit = [1.0, 0.0, 0.0];
+        // One pattern whose beams scatter by 1° with 0.5° sigmas: one group.
+        let one: Vec<_> = [0.0, 1.0, -0.5, 0.7, 0.2]
+            .iter()
+            .map(|&d| colour(d, 0.5))
+            .collect();
+        assert!(select_by_colour(&one, unit, &params).iter().all(|&k| k));
+        // Two groups 8° apart, but with 3° sigmas: not decisive.
+        let noisy: Vec<_> = (0..8)
+            .map(|i| colour(if i < 4 { 0.0 } else { 8.0 }, 3.0))
+            .collect();
+        assert!(select_by_colour(&noisy, unit, &params).iter().all(|&k| k));
+        // The group at the signature has only two lines: registration decides.
+        let small: Vec<_> = (0..6)
+            .map(|i| colour(if i < 2 { 0.0 } else { 8.0 }, 0.3))
+            .collect();
+        assert!(select_by_colour(&small, unit, &params).iter().all(|&k| k));
+    }
+
+    /// A line of known colour drawn over a background that slopes across it and a crossing line
+    /// of another colour: the measured direction is the drawn one within its sigma, and the
+    /// sigma is small but not zero with noise.
+    #[test]
+    fn measures_a_drawn_line_colour() {
+        let (w, h) = (200u32, 120u32);
+        let true_rgb = [40.0, 90.0, 20.0];
+        let mut img = RgbImage::new(w, h);
+        let mut state = 12345u64;
+        for y in 0..h {
+            for x in 0..w {
+                // A horizontal line at y = 60, 3 px wide; background ramps with y.
+                let on = (f64::from(y) - 60.0).abs() <= 1.0;
+                let vertical = (f64::from(x) - 100.0).abs() <= 1.0;
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let noise = ((state >> 33) % 5) as f64 - 2.0;
+                let bg = 20.0 + 0.5 * f64::from(y) + noise;
+                let px: [f64; 3] = std::array::from_fn(|c| {
+                    bg + if on { true_rgb[c] } else { 0.0 }
+                        + if vertical { [90.0, 0.0, 60.0][c] } else { 0.0 }
+                });
+                img.put_pixel(x, y, image::Rgb(px.map(|v| v.clamp(0.0, 255.0) as u8)));
+            }
+        }
+        let avoid = [(Vector2::new(1.0, 0.0), 100.0)];
+        let c = line_colour(
+            &img,
+            Vector2::new(5.0, 60.0),
+            Vector2::new(195.0, 60.0),
+            Vector2::new(0.0, 1.0),
+            2.5,
+            &avoid,
+            12,
+        )
+        .expect("a colour");
+        let angle = colour_angle(&c.rgb, &true_rgb);
+        assert!(c.angle_sigma > 0.0);
+        assert!(
+            angle < 4.0 * c.angle_sigma + 0.01,
+            "{angle} vs sigma {}",
+            c.angle_sigma
+        );
+        // The crossing's samples were left out: 191 samples less the 2·(core + 6) around x = 100.
+        assert!(c.samples < 191 - 15 && c.samples > 150, "{}", c.samples);
+        // Too short a segment gives no colour.
+        let short = line_colour(
+            &img,
+            Vector2::new(5.0, 60.0),
+            Vector2::new(10.0, 60.0),
+            Vector2::new(0.0, 1.0),
+            2.5,
+            &[],
+            12,
+        );
+        assert!(short.is_none());
     }
 
     #[test]

@@ -8,7 +8,10 @@
 //! 2. [`coarse`]: block averaging, background subtraction (veiling light and its gradient), ridge
 //!    candidates, Hough lines — fast, on a decimated image.
 //! 3. [`ridge`]: sub-pixel lines on the intensity ridge at full resolution in narrow bands,
-//!    robust weighted total least squares, with the (φ, d) covariance of each line.
+//!    robust weighted total least squares, with the (φ, d) covariance of each line. When more
+//!    lines are found than the pattern has beams, [`colour::select_by_colour`] groups them by
+//!    their measured colour and drops a group decisively farther from the signature (a second
+//!    pattern of a near wavelength).
 //! 4. [`register`] + [`ippe`]: choice of four lines and their registration to the lasers by
 //!    hypotheses, each solved by IPPE (Collins & Bartoli 2014, hand-written) on the crossings;
 //!    non-physical hypotheses (a segment behind its outlet, an outlet behind the camera) dropped.
@@ -55,7 +58,7 @@ use shoal_math::Pose;
 
 use crate::types::{Estimate, EstimateError, ImageLine, Target};
 use coarse::CoarseParams;
-use colour::Matched;
+use colour::{ColourGroupParams, Matched};
 use ippe::PlanarPose;
 use model::PatternModel;
 use refine::{CovarianceParams, Pinhole};
@@ -70,6 +73,9 @@ pub struct PreciseParams {
     pub register: RegisterParams,
     /// Colour test: largest ratio of off-signature to on-signature excess colour.
     pub max_off_ratio: f32,
+    /// Grouping of the refined lines by their measured colour ([`colour::select_by_colour`]):
+    /// keeps a second pattern of a near wavelength out.
+    pub colour_groups: ColourGroupParams,
     /// Plausible range of the pattern, metres.
     pub min_range_m: f64,
     pub max_range_m: f64,
@@ -114,6 +120,7 @@ impl Default for PreciseParams {
             ridge: RidgeParams::default(),
             register: RegisterParams::default(),
             max_off_ratio: 1.0,
+            colour_groups: ColourGroupParams::default(),
             min_range_m: 0.2,
             max_range_m: 200.0,
             max_chi2_per_dof: 40.0,
@@ -252,6 +259,32 @@ fn detect_traced(
         if !dup {
             kept.push(l);
         }
+    }
+    if matched.use_colour && kept.len() > target.pattern.lasers.len() {
+        let colours: Vec<_> = kept
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let avoid: Vec<_> = kept
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != i)
+                    .map(|(_, o)| (o.normal, o.d))
+                    .collect();
+                colour::line_colour(
+                    img,
+                    l.a,
+                    l.b,
+                    l.normal,
+                    1.5 * l.width_px + 1.0,
+                    &avoid,
+                    params.colour_groups.min_samples,
+                )
+            })
+            .collect();
+        let keep = colour::select_by_colour(&colours, matched.unit, &params.colour_groups);
+        let mut k = keep.iter();
+        kept.retain(|_| *k.next().unwrap_or(&true));
     }
     // Strongest first: supported length × SNR.
     kept.sort_by(|a, b| {
