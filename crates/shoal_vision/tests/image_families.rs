@@ -107,6 +107,7 @@ fn summarise(name: &str, outcomes: &[Outcome], t_tol: f64, r_tol_deg: f64) -> Su
     };
     let (mut nf, mut np) = (Vec::new(), Vec::new());
     let mut misses = String::new();
+    let mut top: Vec<(f64, String, f64, f64)> = Vec::new();
     for o in outcomes {
         if o.eligible {
             s.eligible += 1;
@@ -135,6 +136,7 @@ fn summarise(name: &str, outcomes: &[Outcome], t_tol: f64, r_tol_deg: f64) -> Su
                 s.worst_full = s.worst_full.max(*dt);
                 if let Some(n) = nees {
                     nf.push(n.0);
+                    top.push((n.0, o.label.clone(), *dt, *dr));
                 }
                 if *dt <= t_tol && dr.to_degrees() <= r_tol_deg {
                     if o.eligible {
@@ -159,6 +161,21 @@ fn summarise(name: &str, outcomes: &[Outcome], t_tol: f64, r_tol_deg: f64) -> Su
     }
     let mean = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
     s.nees_full = mean(&nf);
+    // Where the NEES comes from: its median and the largest few.
+    top.sort_by(|a, b| b.0.total_cmp(&a.0));
+    if !top.is_empty() {
+        misses.push_str(&format!(
+            "  NEES of full poses: median {:.2}, largest:\n",
+            top[top.len() / 2].0
+        ));
+        for (n, label, dt, dr) in top.iter().take(5) {
+            misses.push_str(&format!(
+                "    {n:.1}: {label} ({:.3} % / {:.2}°)\n",
+                dt * 100.0,
+                dr.to_degrees()
+            ));
+        }
+    }
     s.nees_partial = mean(&np);
     eprintln!(
         "family {name}: {} frames, {} eligible, {} within {:.2} % and {:.1}° ({:.1} %), {} answered \
@@ -212,7 +229,7 @@ fn sweep_points() -> Vec<(f64, f64, f64)> {
 }
 
 #[test]
-#[ignore = "not met: 358 of 416 within 0.5 % and 3° (86.1 %), mean NEES 24.1 (6 dof)"]
+#[ignore = "not met: 368 of 416 within 0.5 % and 3° (88.5 %); worst 0.41 %, mean NEES 5.46 (6 dof)"]
 fn drawn_paper_protocol() {
     let cam = PAPER_CAM;
     for theta in [10.0, 30.0, 45.0] {
@@ -264,7 +281,6 @@ fn drawn_paper_protocol() {
 }
 
 #[test]
-#[ignore = "not met: 187 of 200 within 1 % and 3° (93.5 %), worst 3.1 %, mean NEES 37.3"]
 fn drawn_random() {
     let cam = PAPER_CAM;
     let n = 200;
@@ -357,17 +373,16 @@ fn physical_short() {
     physical(Degradation::Short, 102);
 }
 #[test]
-#[ignore = "not met: mean NEES 41.4 (6 dof); 197 of 200 within 1 % and 3°"]
+#[ignore = "not met: mean NEES 17.6 (6 dof); 200 of 200 within 1 % and 3°"]
 fn physical_saturation() {
     physical(Degradation::Saturation, 103);
 }
 #[test]
-#[ignore = "not met: 188 of 200 within 1 % and 3° (94.0 %)"]
+#[ignore = "not met: 187 of 200 within 1 % and 3° (93.5 %), mean NEES 6.33 (6 dof)"]
 fn physical_jpeg() {
     physical(Degradation::Jpeg, 104);
 }
 #[test]
-#[ignore = "not met: mean NEES 21.8 (6 dof); 199 of 200 within 1 % and 3°"]
 fn physical_bayer() {
     physical(Degradation::Bayer, 105);
 }
@@ -380,7 +395,6 @@ fn physical_vignetting() {
     physical(Degradation::Vignetting, 107);
 }
 #[test]
-#[ignore = "not met: 95 of 200 (47.5 %); an answer off by 95 % (the other pattern taken)"]
 fn physical_near_colour() {
     physical(Degradation::NearColour, 108);
 }
