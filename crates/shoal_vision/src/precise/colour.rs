@@ -414,14 +414,16 @@ mod tests {
         assert!(g.score(green) > 0.0);
     }
 
-    /// A colour in the direction `deg` degrees from red towards green, with a direction sigma.
+    /// A colour in the direction `deg` degrees from red towards green, with a direction sigma
+    /// (none, as for a line whose colour could not be measured, when the sigma is not positive).
     fn colour(deg: f64, sigma_deg: f64) -> Option<LineColour> {
         let a = deg.to_radians();
-        Some(LineColour {
+        let c = LineColour {
             rgb: [100.0 * a.cos(), 100.0 * a.sin(), 0.0],
             angle_sigma: sigma_deg.to_radians(),
             samples: 100,
-        })
+        };
+        (sigma_deg > 0.0).then_some(c)
     }
 
     /// Four lines at the signature's colour and four of another pattern 8° away, interleaved:
@@ -483,8 +485,8 @@ mod tests {
                 let on = (f64::from(y) - 60.0).abs() <= 1.0;
                 let vertical = (f64::from(x) - 100.0).abs() <= 1.0;
                 state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
                 let noise = ((state >> 33) % 5) as f64 - 2.0;
                 let bg = 20.0 + 0.5 * f64::from(y) + noise;
                 let px: [f64; 3] = std::array::from_fn(|c| {
