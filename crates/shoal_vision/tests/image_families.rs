@@ -373,7 +373,6 @@ fn physical_short() {
     physical(Degradation::Short, 102);
 }
 #[test]
-#[ignore = "not met: mean NEES 17.6 (6 dof); 200 of 200 within 1 % and 3°"]
 fn physical_saturation() {
     physical(Degradation::Saturation, 103);
 }

@@ -7,7 +7,8 @@
 //! centroid) gives the
 //! ridge centroid, the integrated signal `S` and the width. Sections whose summed colour is not
 //! the target's, that are too faint, or that come close to another beam (crossings would bias the
-//! centroid) are skipped. The centroids are fitted by weighted total least squares (weights `S²`,
+//! centroid) are skipped; so are clipped sections (a core pixel saturated) while enough others
+//! remain, since a flat top carries the heaviest weight and no noise. The centroids are fitted by weighted total least squares (weights `S²`,
 //! the centroid's inverse variance up to a constant) with Huber then Tukey reweighting on the
 //! residuals, recentring the sections on the fit between passes. The line's covariance of
 //! (angle of the normal, distance) is `s² (JᵀWJ)⁻¹` with `s²` the weighted residual variance.
@@ -69,6 +70,11 @@ pub struct RidgeParams {
     /// colour every second pixel, whatever the demosaicking made of it afterwards. Grey images
     /// use 1. Sets the sampling-phase bias of narrow ridges ([`sampling_bias`]).
     pub colour_sampling_pitch_px: f64,
+    /// Sections with a core pixel at or above this level (DN, any channel) are clipped: their
+    /// flat top has no noise left to show in the residuals, while their large signal would give
+    /// them the heaviest weights. They are left out when at least `min_sections` unclipped ones
+    /// remain. Above 255 keeps every section.
+    pub saturation_dn: f32,
     /// Section acceptance: integrated signal above this many noise sigmas of the window sum.
     pub min_section_sigma: f64,
     /// Extra clearance kept from other beams, pixels.
@@ -100,6 +106,7 @@ impl Default for RidgeParams {
             baseline_samples: 3,
             linear_baseline: true,
             colour_sampling_pitch_px: 2.0,
+            saturation_dn: 250.0,
             min_section_sigma: 4.0,
             clearance_px: 3.0,
             min_sections: 12,
@@ -205,6 +212,8 @@ struct Section {
     baseline_var: f64,
     /// Window length, pixels.
     window: f64,
+    /// A pixel of the section's core reaches `RidgeParams::saturation_dn`.
+    clipped: bool,
 }
 
 /// A line under refinement: point, unit direction, extent.
@@ -371,6 +380,9 @@ pub fn refine(
             } else {
                 Vector2::new(centre + oc, m as f64)
             };
+            let clipped = values[nbu..values.len() - nbu]
+                .iter()
+                .any(|v| v.iter().any(|&c| c >= params.saturation_dn));
             sections.push(Section {
                 p,
                 weight: s0 * s0,
@@ -379,6 +391,7 @@ pub fn refine(
                 width,
                 baseline_var,
                 window: (2 * r + 1) as f64,
+                clipped,
             });
         }
         // The noise next to this beam (shot noise grows with the veiling and glow around it,
@@ -392,6 +405,9 @@ pub fn refine(
             mean.sqrt().max(f64::from(pixel_sigma))
         };
         sections.retain(|s| s.signal > params.min_section_sigma * local_sigma * s.window.sqrt());
+        if sections.iter().filter(|s| !s.clipped).count() >= params.min_sections {
+            sections.retain(|s| !s.clipped);
+        }
         if sections.len() < params.min_sections {
             return result;
         }
