@@ -7,8 +7,8 @@
 //! centroid) gives the
 //! ridge centroid, the integrated signal `S` and the width. Sections whose summed colour is not
 //! the target's, that are too faint, or that come close to another beam (crossings would bias the
-//! centroid) are skipped; so are clipped sections (a core pixel saturated) while enough others
-//! remain, since a flat top carries the heaviest weight and no noise. The centroids are fitted by weighted total least squares (weights `S²`,
+//! centroid) are skipped; so are clipped sections (a core pixel saturated) when they are the
+//! minority and enough others remain, since a flat top carries the heaviest weight and no noise. The centroids are fitted by weighted total least squares (weights `S²`,
 //! the centroid's inverse variance up to a constant) with Huber then Tukey reweighting on the
 //! residuals, recentring the sections on the fit between passes. The line's covariance of
 //! (angle of the normal, distance) is `s² (JᵀWJ)⁻¹` with `s²` the weighted residual variance.
@@ -72,8 +72,10 @@ pub struct RidgeParams {
     pub colour_sampling_pitch_px: f64,
     /// Sections with a core pixel at or above this level (DN, any channel) are clipped: their
     /// flat top has no noise left to show in the residuals, while their large signal would give
-    /// them the heaviest weights. They are left out when at least `min_sections` unclipped ones
-    /// remain. Above 255 keeps every section.
+    /// them the heaviest weights. They are left out when they are the minority and at least
+    /// `min_sections` unclipped ones remain (a beam saturated along most of its length keeps
+    /// them all: what is unclipped there is the edge of compression ringing). Above 255 keeps
+    /// every section.
     pub saturation_dn: f32,
     /// Section acceptance: integrated signal above this many noise sigmas of the window sum.
     pub min_section_sigma: f64,
@@ -405,7 +407,8 @@ pub fn refine(
             mean.sqrt().max(f64::from(pixel_sigma))
         };
         sections.retain(|s| s.signal > params.min_section_sigma * local_sigma * s.window.sqrt());
-        if sections.iter().filter(|s| !s.clipped).count() >= params.min_sections {
+        let unclipped = sections.iter().filter(|s| !s.clipped).count();
+        if unclipped >= params.min_sections && 2 * unclipped > sections.len() {
             sections.retain(|s| !s.clipped);
         }
         if sections.len() < params.min_sections {
