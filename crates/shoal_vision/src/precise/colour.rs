@@ -496,17 +496,12 @@ mod tests {
                 img.put_pixel(x, y, image::Rgb(px.map(|v| v.clamp(0.0, 255.0) as u8)));
             }
         }
-        let avoid = [(Vector2::new(1.0, 0.0), 100.0)];
-        let c = line_colour(
-            &img,
-            Vector2::new(5.0, 60.0),
-            Vector2::new(195.0, 60.0),
-            Vector2::new(0.0, 1.0),
-            2.5,
-            &avoid,
-            12,
-        )
-        .expect("a colour");
+        // The horizontal line from x = 5 to `end_x`, core 2.5 px, at least 12 samples.
+        let along_line = |end_x: f64, avoid: &[(Vector2<f64>, f64)]| {
+            let (a, b) = (Vector2::new(5.0, 60.0), Vector2::new(end_x, 60.0));
+            line_colour(&img, a, b, Vector2::new(0.0, 1.0), 2.5, avoid, 12)
+        };
+        let c = along_line(195.0, &[(Vector2::new(1.0, 0.0), 100.0)]).expect("a colour");
         let angle = colour_angle(&c.rgb, &true_rgb);
         assert!(c.angle_sigma > 0.0);
         assert!(
@@ -517,16 +512,7 @@ mod tests {
         // The crossing's samples were left out: 191 samples less the 2·(core + 6) around x = 100.
         assert!(c.samples < 191 - 15 && c.samples > 150, "{}", c.samples);
         // Too short a segment gives no colour.
-        let short = line_colour(
-            &img,
-            Vector2::new(5.0, 60.0),
-            Vector2::new(10.0, 60.0),
-            Vector2::new(0.0, 1.0),
-            2.5,
-            &[],
-            12,
-        );
-        assert!(short.is_none());
+        assert!(along_line(10.0, &[]).is_none());
     }
 
     #[test]

@@ -316,29 +316,26 @@ pub fn refine(
                 ]);
             }
             let nbu = nb as usize;
-            let mut base = [0f32; 3];
-            let mut left = [0f32; 3];
-            for v in &values[..nbu] {
-                for c in 0..3 {
-                    left[c] += v[c];
+            let flank_sum = |flank: &[[f32; 3]]| {
+                let mut sum = [0f32; 3];
+                for v in flank {
+                    for c in 0..3 {
+                        sum[c] += v[c];
+                    }
                 }
-            }
-            for v in &values[values.len() - nbu..] {
-                for c in 0..3 {
-                    base[c] += v[c];
-                }
-            }
+                sum
+            };
+            let left = flank_sum(&values[..nbu]);
+            let right = flank_sum(&values[values.len() - nbu..]);
             // Per-pixel slope across the section (right flank mean minus left flank mean over
             // the distance between the flanks' centres), when the baseline is linear.
             let slope: [f32; 3] = if params.linear_baseline {
                 let span = (2 * r + nb + 1) as f32;
-                std::array::from_fn(|c| (base[c] - left[c]) / nbu as f32 / span)
+                std::array::from_fn(|c| (right[c] - left[c]) / nbu as f32 / span)
             } else {
                 [0.0; 3]
             };
-            for c in 0..3 {
-                base[c] += left[c];
-            }
+            let mut base: [f32; 3] = std::array::from_fn(|c| left[c] + right[c]);
             let inv = 1.0 / (2 * nbu) as f32;
             let outer: Vec<f64> = values[..nbu]
                 .iter()
@@ -351,7 +348,9 @@ pub fn refine(
             base = base.map(|b| b * inv);
             let mut sum_c = [0f32; 3];
             let (mut s0, mut s1, mut s2, mut peak) = (0f64, 0f64, 0f64, f64::MIN);
+            let mut clipped = false;
             for (j, v) in values[nbu..values.len() - nbu].iter().enumerate() {
+                clipped |= v.iter().any(|&c| c >= params.saturation_dn);
                 let x = (j as i64 - r) as f32;
                 let c = [
                     v[0] - base[0] - slope[0] * x,
@@ -382,9 +381,6 @@ pub fn refine(
             } else {
                 Vector2::new(centre + oc, m as f64)
             };
-            let clipped = values[nbu..values.len() - nbu]
-                .iter()
-                .any(|v| v.iter().any(|&c| c >= params.saturation_dn));
             sections.push(Section {
                 p,
                 weight: s0 * s0,
