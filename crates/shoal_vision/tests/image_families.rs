@@ -229,7 +229,7 @@ fn sweep_points() -> Vec<(f64, f64, f64)> {
 }
 
 #[test]
-#[ignore = "not met: 368 of 416 within 0.5 % and 3° (88.5 %); worst 0.41 %, mean NEES 5.46 (6 dof)"]
+#[ignore = "not met: 367 of 416 within 0.5 % and 3° (88.2 %); worst 0.41 %, mean NEES 5.51 (6 dof)"]
 fn drawn_paper_protocol() {
     let cam = PAPER_CAM;
     for theta in [10.0, 30.0, 45.0] {
@@ -377,7 +377,7 @@ fn physical_saturation() {
     physical(Degradation::Saturation, 103);
 }
 #[test]
-#[ignore = "not met: 187 of 200 within 1 % and 3° (93.5 %), mean NEES 6.33 (6 dof)"]
+#[ignore = "not met: 191 of 200 within 1 % and 3° (95.5 %), but mean NEES 17.6 (6 dof): one frame (#54) answered 8.65° off with NEES 2171"]
 fn physical_jpeg() {
     physical(Degradation::Jpeg, 104);
 }

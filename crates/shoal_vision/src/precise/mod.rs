@@ -225,38 +225,19 @@ fn detect_traced(
         });
     }
     let block = f64::from(coarse::block_factor(h, &params.coarse));
-    let mut lines: Vec<BeamLine> = Vec::new();
-    for (i, c) in coarse.lines.iter().enumerate() {
-        let others: Vec<_> = coarse
-            .lines
-            .iter()
-            .enumerate()
-            .filter(|&(j, _)| j != i)
-            .map(|(_, l)| *l)
-            .collect();
-        if let Some(l) = ridge::refine(
-            img,
-            &matched,
-            coarse.pixel_sigma,
-            c,
-            &others,
-            block,
-            &params.ridge,
-        ) && l.peak_snr >= params.min_line_snr
-        {
-            lines.push(l);
-        }
-    }
+    let mut lines = refine_all(
+        img,
+        &matched,
+        coarse.pixel_sigma,
+        &coarse.lines,
+        block,
+        params,
+    );
     // Merge duplicates (one beam found twice): nearly the same line, keep the better supported.
     lines.sort_by_key(|l| std::cmp::Reverse(l.sections));
     let mut kept: Vec<BeamLine> = Vec::new();
     for l in lines {
-        let dup = kept.iter().any(|k| {
-            let cos = k.normal.dot(&l.normal).abs();
-            let mid = (l.a + l.b) / 2.0;
-            cos > 0.9998 && k.distance(mid).abs() < 3.0
-        });
-        if !dup {
+        if !kept.iter().any(|k| duplicate_lines(k, &l)) {
             kept.push(l);
         }
     }
@@ -416,6 +397,102 @@ fn run(
         found: det.lines.len(),
         needed,
     }))
+}
+
+/// Refine every coarse line, skipping its sections near the other coarse lines (a crossing
+/// beam would bias the centroids). A coarse line that is not a beam — a Hough line through what
+/// several beams left after their own lines were taken, common around the beams of a compressed
+/// frame — has no light to keep out, yet at a small angle to a real beam its keep-out zone can
+/// cover that beam's whole length. So the lines that fail get a second chance, strongest first:
+/// each keeps out the lines refined at the first attempt and those already taken at the second
+/// (a spurious line that no longer finds the beams it was made of fails; one that converges on
+/// a line already taken is a duplicate and is dropped). Each line taken at the second chance is
+/// then refined once more keeping out all the others taken, which restores the keep-outs of the
+/// weaker beams that cross it.
+fn refine_all(
+    img: &RgbImage,
+    matched: &Matched,
+    pixel_sigma: f32,
+    coarse: &[coarse::CoarseLine],
+    block: f64,
+    params: &PreciseParams,
+) -> Vec<BeamLine> {
+    let refine_among = |c: &coarse::CoarseLine, others: &[coarse::CoarseLine]| {
+        ridge::refine(img, matched, pixel_sigma, c, others, block, &params.ridge)
+            .filter(|l| l.peak_snr >= params.min_line_snr)
+    };
+    let as_coarse = |l: &BeamLine| {
+        let dir = l.direction();
+        coarse::CoarseLine {
+            point: [l.a.x, l.a.y],
+            dir: [dir.x, dir.y],
+            t0: 0.0,
+            t1: (l.b - l.a).norm(),
+            votes: 0,
+        }
+    };
+    let first: Vec<Option<BeamLine>> = (0..coarse.len())
+        .map(|i| {
+            let mut others = coarse.to_vec();
+            others.remove(i);
+            refine_among(&coarse[i], &others)
+        })
+        .collect();
+    let accepted: Vec<coarse::CoarseLine> = coarse
+        .iter()
+        .zip(&first)
+        .filter(|(_, r)| r.is_some())
+        .map(|(c, _)| *c)
+        .collect();
+    let mut retry: Vec<(usize, usize)> = first
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.is_none())
+        .filter_map(|(i, _)| refine_among(&coarse[i], &accepted).map(|l| (i, l.sections)))
+        .collect();
+    let mut lines: Vec<BeamLine> = first.into_iter().flatten().collect();
+    if retry.is_empty() {
+        return lines;
+    }
+    retry.sort_by_key(|&(i, sections)| (std::cmp::Reverse(sections), i));
+    let keep_out = |taken: &[(usize, BeamLine)], skip: Option<usize>| -> Vec<coarse::CoarseLine> {
+        accepted
+            .iter()
+            .copied()
+            .chain(
+                taken
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| Some(k) != skip)
+                    .map(|(_, (_, l))| as_coarse(l)),
+            )
+            .collect()
+    };
+    let mut taken: Vec<(usize, BeamLine)> = Vec::new();
+    for (i, _) in retry {
+        if let Some(l) = refine_among(&coarse[i], &keep_out(&taken, None))
+            && !lines
+                .iter()
+                .chain(taken.iter().map(|(_, t)| t))
+                .any(|k| duplicate_lines(k, &l))
+        {
+            taken.push((i, l));
+        }
+    }
+    for k in 0..taken.len() {
+        if let Some(l) = refine_among(&coarse[taken[k].0], &keep_out(&taken, Some(k))) {
+            taken[k].1 = l;
+        }
+    }
+    lines.extend(taken.into_iter().map(|(_, l)| l));
+    lines
+}
+
+/// Whether two refined lines are one beam found twice (nearly the same line).
+fn duplicate_lines(k: &BeamLine, l: &BeamLine) -> bool {
+    let cos = k.normal.dot(&l.normal).abs();
+    let mid = (l.a + l.b) / 2.0;
+    cos > 0.9998 && k.distance(mid).abs() < 3.0
 }
 
 /// The answer from registered candidates: the ambiguity rule, the symmetry rule, the
@@ -698,5 +775,78 @@ fn build_estimate(
         reprojection_rms_px,
         covariance: Some(*covariance),
         partial: None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    /// A short beam drawn by hand (Gaussian cross-profile of a known line, grey) and two coarse
+    /// lines: the beam's, and a spurious one at 6° to it, over the same stretch (what a Hough
+    /// transform leaves from several beams' remains). The spurious line's keep-out zone covers
+    /// the whole beam, so the first attempt fails; the second chance gives back the drawn line,
+    /// once.
+    #[test]
+    fn a_spurious_coarse_line_does_not_hide_a_beam() {
+        let (w, h) = (400u32, 200u32);
+        let dir = Vector2::new(0.2f64.cos(), 0.2f64.sin());
+        let n = Vector2::new(-dir.y, dir.x);
+        let centre = Vector2::new(200.0, 100.0);
+        let mut img = RgbImage::new(w, h);
+        for (x, y, px) in img.enumerate_pixels_mut() {
+            let p = Vector2::new(f64::from(x), f64::from(y)) - centre;
+            let (s, q) = (dir.dot(&p), n.dot(&p));
+            let v = if s.abs() < 60.0 {
+                12.0 + 100.0 * (-0.5 * q * q / 1.2).exp()
+            } else {
+                12.0
+            };
+            let v = v.round() as u8;
+            *px = image::Rgb([v, v, v]);
+        }
+        let beam = coarse::CoarseLine {
+            point: [centre.x + 1.0, centre.y - 1.0],
+            dir: [dir.x, dir.y],
+            t0: -60.0,
+            t1: 60.0,
+            votes: 40,
+        };
+        let a = 0.2 + 6f64.to_radians();
+        let spurious = coarse::CoarseLine {
+            point: [centre.x, centre.y + 2.0],
+            dir: [a.cos(), a.sin()],
+            t0: -70.0,
+            t1: 70.0,
+            votes: 12,
+        };
+        let matched = Matched::new([1.0, 1.0, 1.0], false, 1.0);
+        let params = PreciseParams::default();
+        let block = 2.0;
+        let first = ridge::refine(
+            &img,
+            &matched,
+            1.0,
+            &beam,
+            &[spurious],
+            block,
+            &params.ridge,
+        );
+        assert!(
+            first.is_none(),
+            "the keep-out should hide the beam at first"
+        );
+        let lines = refine_all(&img, &matched, 1.0, &[beam, spurious], block, &params);
+        let real: Vec<_> = lines
+            .iter()
+            .filter(|l| l.normal.dot(&n).abs() > 0.9999)
+            .collect();
+        assert_eq!(lines.len(), 1, "{lines:?}");
+        assert_eq!(real.len(), 1, "{lines:?}");
+        let l = real[0];
+        let sign = l.normal.dot(&n).signum();
+        let d_true = n.dot(&centre);
+        assert!((sign * l.d - d_true).abs() < 0.05, "{} vs {d_true}", l.d);
     }
 }
