@@ -218,18 +218,25 @@ fn background(dw: usize, dh: usize, blocks: &[[f32; 3]], tile: usize) -> Vec<[f3
         (i0, (i0 + 1).min(n - 1), f - i0 as f32)
     };
     let xw: Vec<(usize, usize, f32)> = (0..dw).map(|x| weights(x, tw)).collect();
+    // Each tile row interpolated along x once, at every block column (rows of blocks between
+    // the same two tile rows share them).
+    let along_x = |ty: usize| -> Vec<[f32; 3]> {
+        let r = &medians[ty * tw..(ty + 1) * tw];
+        xw.iter()
+            .map(|&(x0, x1, wx)| std::array::from_fn(|k| r[x0][k] * (1.0 - wx) + r[x1][k] * wx))
+            .collect()
+    };
+    let rows: Vec<Vec<[f32; 3]>> = (0..th).map(along_x).collect();
     let mut out = vec![[0f32; 3]; dw * dh];
     for y in 0..dh {
         let (y0, y1, wy) = weights(y, th);
-        let (r0, r1) = (
-            &medians[y0 * tw..(y0 + 1) * tw],
-            &medians[y1 * tw..(y1 + 1) * tw],
-        );
-        for (cell, &(x0, x1, wx)) in out[y * dw..(y + 1) * dw].iter_mut().zip(&xw) {
+        for ((cell, top), bottom) in out[y * dw..(y + 1) * dw]
+            .iter_mut()
+            .zip(&rows[y0])
+            .zip(&rows[y1])
+        {
             for k in 0..3 {
-                let top = r0[x0][k] * (1.0 - wx) + r0[x1][k] * wx;
-                let bottom = r1[x0][k] * (1.0 - wx) + r1[x1][k] * wx;
-                cell[k] = top * (1.0 - wy) + bottom * wy;
+                cell[k] = top[k] * (1.0 - wy) + bottom[k] * wy;
             }
         }
     }
@@ -350,34 +357,55 @@ fn hough_lines(
     let rho_bin = |x: f64, y: f64, (c, s): (f64, f64)| -> usize {
         (x * c + y * s + diag as f64 + 0.5).clamp(0.0, rho_max) as usize
     };
-    let vote = |acc: &mut [u32], x: f64, y: f64, add: bool| {
+    // Votes of many points at once, angle by angle: one angle's row of cells stays in cache
+    // while every point votes in it (the counts are the same in any order; a cell cleared to
+    // zero below cannot go negative, and `max(v − k, 0)` does not depend on the order either).
+    // `row_max` holds each row's maximum after the first vote and an upper bound after votes
+    // are removed (counts only fall); a row is rescanned only when its bound leads.
+    let vote = |acc: &mut [u32], points: &[(f64, f64)], add: bool| {
         for (i, &cs) in trig.iter().enumerate() {
-            let cell = &mut acc[i * n_rho + rho_bin(x, y, cs)];
-            if add {
-                *cell += 1;
-            } else {
-                *cell = cell.saturating_sub(1);
+            let row = &mut acc[i * n_rho..(i + 1) * n_rho];
+            for &(x, y) in points {
+                let cell = &mut row[rho_bin(x, y, cs)];
+                if add {
+                    *cell += 1;
+                } else {
+                    *cell = cell.saturating_sub(1);
+                }
             }
         }
     };
-    for &(_, x, y) in cands {
-        vote(&mut acc, x as f64, y as f64, true);
-    }
+    let row_peak = |acc: &[u32], i: usize| acc[i * n_rho..(i + 1) * n_rho].iter().copied().max();
+    let points: Vec<(f64, f64)> = cands.iter().map(|&(_, x, y)| (x as f64, y as f64)).collect();
+    vote(&mut acc, &points, true);
+    let mut row_max: Vec<u32> = (0..n_theta).map(|i| row_peak(&acc, i).unwrap_or(0)).collect();
+    let mut exact = vec![true; n_theta];
     let mut alive = vec![true; cands.len()];
     let mut lines = Vec::new();
-    while lines.len() < params.max_lines {
-        // First cell with the most votes (a plain scan: this runs once per extracted line).
-        let (mut best, mut votes) = (0usize, 0u32);
-        for (i, &v) in acc.iter().enumerate() {
-            if v > votes {
-                votes = v;
-                best = i;
+    'lines: while lines.len() < params.max_lines {
+        // First cell (angle-major order) with the most votes. The first row whose bound leads
+        // is rescanned until it is exact; then no earlier row can reach its maximum.
+        let (ti, votes) = loop {
+            let mut lead = 0;
+            for (i, &b) in row_max.iter().enumerate() {
+                if b > row_max[lead] {
+                    lead = i;
+                }
             }
-        }
-        if votes < params.min_votes {
-            break;
-        }
-        let (ti, ri) = (best / n_rho, best % n_rho);
+            if row_max[lead] < params.min_votes {
+                break 'lines;
+            }
+            if exact[lead] {
+                break (lead, row_max[lead]);
+            }
+            row_max[lead] = row_peak(&acc, lead).unwrap_or(0);
+            exact[lead] = true;
+        };
+        let ri = acc[ti * n_rho..(ti + 1) * n_rho]
+            .iter()
+            .position(|&v| v == votes)
+            .unwrap_or(0);
+        let best = ti * n_rho + ri;
         let (c, s) = trig[ti];
         let rho = ri as f64 - diag as f64;
         // Inliers of the peak, then a weighted TLS fit and a second collection around it.
@@ -413,11 +441,14 @@ fn hough_lines(
         // Remove the inliers whatever happens, so the loop always progresses.
         for &k in &inliers {
             alive[k] = false;
-            vote(&mut acc, cands[k].1 as f64, cands[k].2 as f64, false);
         }
+        let removed: Vec<(f64, f64)> = inliers.iter().map(|&k| points[k]).collect();
+        vote(&mut acc, &removed, false);
+        exact.fill(false);
         // Cell of the peak itself may keep votes from points that were not inliers of the fitted
         // line; clear it so it is not picked again.
         acc[best] = 0;
+        exact[ti] = false;
         let mut ts: Vec<f64> = inliers
             .iter()
             .map(|&k| {
