@@ -337,14 +337,18 @@ pub fn refine(
             };
             let mut base: [f32; 3] = std::array::from_fn(|c| left[c] + right[c]);
             let inv = 1.0 / (2 * nbu) as f32;
-            let outer: Vec<f64> = values[..nbu]
-                .iter()
-                .chain(&values[values.len() - nbu..])
-                .map(|v| f64::from(matched.along(*v)))
-                .collect();
-            let outer_mean = outer.iter().sum::<f64>() / outer.len() as f64;
-            let baseline_var = outer.iter().map(|v| (v - outer_mean).powi(2)).sum::<f64>()
-                / (outer.len() as f64 - 1.0).max(1.0);
+            // The flanks' matched values (walked twice rather than stored: no allocation per
+            // section).
+            let outer = || {
+                values[..nbu]
+                    .iter()
+                    .chain(&values[values.len() - nbu..])
+                    .map(|v| f64::from(matched.along(*v)))
+            };
+            let n_outer = (2 * nbu) as f64;
+            let outer_mean = outer().sum::<f64>() / n_outer;
+            let baseline_var = outer().map(|v| (v - outer_mean).powi(2)).sum::<f64>()
+                / (n_outer - 1.0).max(1.0);
             base = base.map(|b| b * inv);
             let mut sum_c = [0f32; 3];
             let (mut s0, mut s1, mut s2, mut peak) = (0f64, 0f64, 0f64, f64::MIN);
