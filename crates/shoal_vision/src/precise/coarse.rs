@@ -115,6 +115,25 @@ fn median_in_place(v: &mut [f32]) -> f32 {
     *m
 }
 
+/// Per-channel medians of a tile's block means (three channels and a pad lane): an odd–even
+/// transposition sort of each lane at once, without branches (block means of 8-bit pixels are
+/// finite and non-negative, so `<` orders them as `total_cmp` does and the middle order
+/// statistic is the one [`median_in_place`] selects).
+fn median_rgb(v: &mut [[f32; 4]]) -> [f32; 4] {
+    let n = v.len();
+    if n == 0 {
+        return [0.0; 4];
+    }
+    for round in 0..n {
+        for i in (round % 2..n - 1).step_by(2) {
+            let (a, b) = (v[i], v[i + 1]);
+            v[i] = std::array::from_fn(|k| if a[k] < b[k] { a[k] } else { b[k] });
+            v[i + 1] = std::array::from_fn(|k| if a[k] < b[k] { b[k] } else { a[k] });
+        }
+    }
+    v[n / 2]
+}
+
 /// Robust sigma of the matched signal in single pixels, from differences of horizontal
 /// neighbours two pixels apart (beams and smooth background cancel), sampled on a sparse grid.
 #[must_use]
@@ -165,6 +184,7 @@ fn decimate(image: &RgbImage, s: u32) -> (usize, usize, Vec<[f32; 3]>) {
     let used = dw * s * 3;
     // s ≤ MAX_BLOCK keeps 255·s within u16.
     let mut rowsum = vec![0u16; used];
+    let mut hsum = vec![0u16; used];
     for by in 0..dh {
         rowsum.fill(0);
         for y in by * s..(by + 1) * s {
@@ -173,11 +193,26 @@ fn decimate(image: &RgbImage, s: u32) -> (usize, usize, Vec<[f32; 3]>) {
             }
         }
         let out = &mut acc[by * dw..(by + 1) * dw];
-        for (cell, block) in out.iter_mut().zip(rowsum.chunks_exact(3 * s)) {
-            for p in block.chunks_exact(3) {
-                cell[0] += u32::from(p[0]);
-                cell[1] += u32::from(p[1]);
-                cell[2] += u32::from(p[2]);
+        if s <= 16 {
+            // 255 s² fits a u16: sum each pixel with the next s − 1 of its channel by shifted
+            // whole-row additions (vectorised), then read every block's first pixel.
+            hsum.copy_from_slice(&rowsum);
+            for k in 1..s {
+                let (dst, src) = (&mut hsum[..used - 3 * k], &rowsum[3 * k..]);
+                for (a, &b) in dst.iter_mut().zip(src) {
+                    *a += b;
+                }
+            }
+            for (cell, block) in out.iter_mut().zip(hsum.chunks_exact(3 * s)) {
+                *cell = [block[0], block[1], block[2]].map(u32::from);
+            }
+        } else {
+            for (cell, block) in out.iter_mut().zip(rowsum.chunks_exact(3 * s)) {
+                for p in block.chunks_exact(3) {
+                    cell[0] += u32::from(p[0]);
+                    cell[1] += u32::from(p[1]);
+                    cell[2] += u32::from(p[2]);
+                }
             }
         }
     }
@@ -197,18 +232,18 @@ fn background(dw: usize, dh: usize, blocks: &[[f32; 3]], tile: usize) -> Vec<[f3
     let (tw, th) = (dw.div_ceil(tile), dh.div_ceil(tile));
     let mut medians = vec![[0f32; 3]; tw * th];
     let step = if tile >= 4 { 2 } else { 1 };
-    let mut buf = Vec::with_capacity(tile * tile);
+    let mut buf: Vec<[f32; 4]> = Vec::with_capacity(tile * tile);
     for ty in 0..th {
         for tx in 0..tw {
-            for c in 0..3 {
-                buf.clear();
-                for y in (ty * tile..((ty + 1) * tile).min(dh)).step_by(step) {
-                    for x in (tx * tile..((tx + 1) * tile).min(dw)).step_by(step) {
-                        buf.push(blocks[y * dw + x][c]);
-                    }
+            buf.clear();
+            for y in (ty * tile..((ty + 1) * tile).min(dh)).step_by(step) {
+                for x in (tx * tile..((tx + 1) * tile).min(dw)).step_by(step) {
+                    let [r, g, b] = blocks[y * dw + x];
+                    buf.push([r, g, b, 0.0]);
                 }
-                medians[ty * tw + tx][c] = median_in_place(&mut buf);
             }
+            let m = median_rgb(&mut buf);
+            medians[ty * tw + tx] = [m[0], m[1], m[2]];
         }
     }
     let half = tile as f32 / 2.0;
