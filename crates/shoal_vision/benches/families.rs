@@ -2,8 +2,9 @@
 //! `tests/image_families.rs` (made by `tests/families`, not by shoal's renderer), at 1080p
 //! (f = 5600 px): the paper's protocol drawn with anti-aliased 3-px lines, one drawn frame per
 //! cross-profile, and one frame of each physical degradation. Each benchmark cycles over a few
-//! frames of its family (answered or refused: a refusal costs time too). Target: ≤ 10 ms median
-//! per frame. Run: `cargo bench -p shoal_vision --bench families`.
+//! frames of its family (answered or refused: a refusal costs time too), and before it the
+//! median over the frames of each frame's fastest of ten runs is printed. Target: ≤ 10 ms
+//! median per frame. Run: `cargo bench -p shoal_vision --bench families`.
 #![allow(clippy::unwrap_used, missing_docs)]
 
 #[path = "../tests/families/mod.rs"]
@@ -27,7 +28,38 @@ fn run(c: &mut Criterion, name: &str, frames: &[(RgbImage, Target)]) {
         .iter()
         .filter(|(img, t)| estimate_with(img, t, &params).is_ok())
         .count();
-    eprintln!("{name}: {ok} of {} frames answered", frames.len());
+    // The median over the frames of each frame's fastest of ten runs (criterion's figure
+    // below is the mean over the frames, which a slow refusal can dominate).
+    let mut per_frame: Vec<f64> = frames
+        .iter()
+        .map(|(img, t)| {
+            (0..10)
+                .map(|_| {
+                    let start = std::time::Instant::now();
+                    let _ = std::hint::black_box(estimate_with(img, t, &params));
+                    start.elapsed().as_secs_f64() * 1e3
+                })
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    per_frame.sort_by(f64::total_cmp);
+    let n = per_frame.len();
+    let median = if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        per_frame[n / 2]
+    } else {
+        0.5 * (per_frame[n / 2 - 1] + per_frame[n / 2])
+    };
+    eprintln!(
+        "{name}: {ok} of {} frames answered; median per frame {median:.2} ms (frames {})",
+        frames.len(),
+        per_frame
+            .iter()
+            .map(|t| format!("{t:.1}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
     let mut i = 0;
     c.bench_function(name, |b| {
         b.iter(|| {
