@@ -411,9 +411,14 @@ fn hough_lines(
         }
     };
     let row_peak = |acc: &[u32], i: usize| acc[i * n_rho..(i + 1) * n_rho].iter().copied().max();
-    let points: Vec<(f64, f64)> = cands.iter().map(|&(_, x, y)| (x as f64, y as f64)).collect();
+    let points: Vec<(f64, f64)> = cands
+        .iter()
+        .map(|&(_, x, y)| (x as f64, y as f64))
+        .collect();
     vote(&mut acc, &points, true);
-    let mut row_max: Vec<u32> = (0..n_theta).map(|i| row_peak(&acc, i).unwrap_or(0)).collect();
+    let mut row_max: Vec<u32> = (0..n_theta)
+        .map(|i| row_peak(&acc, i).unwrap_or(0))
+        .collect();
     let mut exact = vec![true; n_theta];
     let mut alive = vec![true; cands.len()];
     let mut lines = Vec::new();

@@ -347,8 +347,8 @@ pub fn refine(
             };
             let n_outer = (2 * nbu) as f64;
             let outer_mean = outer().sum::<f64>() / n_outer;
-            let baseline_var = outer().map(|v| (v - outer_mean).powi(2)).sum::<f64>()
-                / (n_outer - 1.0).max(1.0);
+            let baseline_var =
+                outer().map(|v| (v - outer_mean).powi(2)).sum::<f64>() / (n_outer - 1.0).max(1.0);
             base = base.map(|b| b * inv);
             let mut sum_c = [0f32; 3];
             let (mut s0, mut s1, mut s2, mut peak) = (0f64, 0f64, 0f64, f64::MIN);
