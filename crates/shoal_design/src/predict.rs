@@ -5,18 +5,20 @@
 //! physics as the frames the estimator sees) and turned into expected electrons with the spec's
 //! fixed exposure and vignetting. Along each beam's projected image, cross-sections one and a half
 //! pixels apart are cut across the beam. In each, the matched signal (the channels weighted by the
-//! sensor's response at the laser's wavelength, as the estimator's grey weights) over the
-//! section's outer baseline gives the integrated signal `S` and the centroid; the centroid's
-//! variance is `Σ o² var(o) / S²`, with `var` the shot noise of the expected electrons plus the
-//! read and quantisation noise (the variance of a centroid estimator, e.g. Alexander & Ng,
-//! Opt. Eng. 30(9), 1991). Sections fainter than the estimator's detection threshold, off the
-//! image, or near another beam (where the estimator skips them) are dropped; a beam with too few
-//! sections left is not seen. Each kept section measures the beam's normal offset at its point:
-//! its sensitivity to the six pose parameters (a rotation of the pattern about its origin in
-//! camera axes, then the origin's translation) is the normal displacement of the section's 3-D
-//! beam point projected under the perturbed pose. The Fisher information `Σ JᵀJ / σ²` over all
-//! kept sections inverts to the pose covariance, and the 95th percentiles of the translation and
-//! rotation errors follow from it by a fixed set of normal draws.
+//! sensor's response at the laser's wavelength, as the estimator's grey weights) over the section's
+//! outer baseline gives the integrated signal `S` and its SNR against `var`, the shot noise of the
+//! expected electrons plus the read and quantisation noise. The variance of the beam's offset along
+//! the section is the Cramér–Rao bound `1 / Σ ((∂s/∂o)² / var(o))`, the information of each sample
+//! being the squared slope of its expected signal over its variance (not the larger variance of a
+//! windowed centroid, e.g. Alexander & Ng, Opt. Eng. 30(9), 1991, which the estimator actually
+//! computes). Sections fainter than the estimator's detection threshold, off the image, or near
+//! another beam (where the estimator skips them) are dropped; a beam with too few sections left is
+//! not seen. Each kept section measures the beam's normal offset at its point: its sensitivity to
+//! the six pose parameters (a rotation of the pattern about its origin in camera axes, then the
+//! origin's translation) is the normal displacement of the section's 3-D beam point projected under
+//! the perturbed pose. The Fisher information `Σ JᵀJ / σ²` over all kept sections inverts to the
+//! pose covariance, and the 95th percentiles of the translation and rotation errors follow from it
+//! by a fixed set of normal draws.
 //!
 //! A pose needs three seen beams and every outlet in view (the estimator registers the lines to
 //! the lasers by their crossings near the outlets).
