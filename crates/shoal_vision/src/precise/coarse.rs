@@ -551,6 +551,83 @@ mod tests {
         assert!((y_at_0 - 100.0).abs() < 3.0, "{y_at_0}");
     }
 
+    /// A small xorshift generator, so that the tests below need no seeded-RNG dependency.
+    fn xorshift(state: &mut u64) -> u64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        *state
+    }
+
+    /// The branchless tile median against a full sort of each channel, on block means of 8-bit
+    /// pixels (multiples of 1/16), ties included, for every tile size up to 20 values.
+    #[test]
+    fn tile_medians_match_a_full_sort() {
+        let mut state = 0x9E37_79B9_7F4A_7C15;
+        for n in 1..=20 {
+            for _ in 0..50 {
+                let mut v: Vec<[f32; 4]> = (0..n)
+                    .map(|_| {
+                        std::array::from_fn(|k| {
+                            if k == 3 {
+                                0.0
+                            } else {
+                                // Few distinct values, so that ties are common.
+                                (xorshift(&mut state) % 64) as f32 * 4.0 / 16.0
+                            }
+                        })
+                    })
+                    .collect();
+                let want: [f32; 3] = std::array::from_fn(|k| {
+                    let mut c: Vec<f32> = v.iter().map(|p| p[k]).collect();
+                    c.sort_by(f32::total_cmp);
+                    c[n / 2]
+                });
+                let got = median_rgb(&mut v);
+                // The same values bit for bit.
+                assert_eq!(
+                    [got[0], got[1], got[2]].map(f32::to_bits),
+                    want.map(f32::to_bits),
+                    "n = {n}"
+                );
+            }
+        }
+    }
+
+    /// Block means by shifted row sums (and, above 16, the plain path) against each block's
+    /// pixels summed one by one.
+    #[test]
+    fn block_means_match_direct_sums() {
+        let mut state = 0x2545_F491_4F6C_DD1D;
+        let (w, h) = (103u32, 61u32);
+        let img = RgbImage::from_fn(w, h, |_, _| {
+            image::Rgb(std::array::from_fn(|_| (xorshift(&mut state) % 256) as u8))
+        });
+        for s in [1u32, 2, 3, 4, 5, 16, 17] {
+            let (dw, dh, got) = decimate(&img, s);
+            assert_eq!((dw, dh), ((w / s) as usize, (h / s) as usize));
+            for by in 0..dh {
+                for bx in 0..dw {
+                    let mut sum = [0u32; 3];
+                    for y in by as u32 * s..(by as u32 + 1) * s {
+                        for x in bx as u32 * s..(bx as u32 + 1) * s {
+                            for (c, acc) in sum.iter_mut().enumerate() {
+                                *acc += u32::from(img.get_pixel(x, y)[c]);
+                            }
+                        }
+                    }
+                    let norm = 1.0 / (s * s) as f32;
+                    let want = sum.map(|v| v as f32 * norm);
+                    assert_eq!(
+                        got[by * dw + bx].map(f32::to_bits),
+                        want.map(f32::to_bits),
+                        "s = {s}, block ({bx}, {by})"
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn flat_noise_free_image_has_no_lines() {
         let img = RgbImage::from_pixel(320, 240, image::Rgb([30, 60, 90]));
