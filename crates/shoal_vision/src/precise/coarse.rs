@@ -488,7 +488,6 @@ fn hough_lines(
         // Cell of the peak itself may keep votes from points that were not inliers of the fitted
         // line; clear it so it is not picked again.
         acc[best] = 0;
-        exact[ti] = false;
         let mut ts: Vec<f64> = inliers
             .iter()
             .map(|&k| {

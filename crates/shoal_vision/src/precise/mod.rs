@@ -444,17 +444,17 @@ fn refine_all(
         .filter(|(_, r)| r.is_some())
         .map(|(c, _)| *c)
         .collect();
-    let mut retry: Vec<(usize, usize)> = first
+    let mut retry: Vec<(usize, BeamLine)> = first
         .iter()
         .enumerate()
         .filter(|(_, r)| r.is_none())
-        .filter_map(|(i, _)| refine_among(&coarse[i], &accepted).map(|l| (i, l.sections)))
+        .filter_map(|(i, _)| refine_among(&coarse[i], &accepted).map(|l| (i, l)))
         .collect();
     let mut lines: Vec<BeamLine> = first.into_iter().flatten().collect();
     if retry.is_empty() {
         return lines;
     }
-    retry.sort_by_key(|&(i, sections)| (std::cmp::Reverse(sections), i));
+    retry.sort_by_key(|(i, l)| (std::cmp::Reverse(l.sections), *i));
     let keep_out = |taken: &[(usize, BeamLine)], skip: Option<usize>| -> Vec<coarse::CoarseLine> {
         accepted
             .iter()
@@ -469,8 +469,14 @@ fn refine_all(
             .collect()
     };
     let mut taken: Vec<(usize, BeamLine)> = Vec::new();
-    for (i, _) in retry {
-        if let Some(l) = refine_among(&coarse[i], &keep_out(&taken, None))
+    for (i, line) in retry {
+        // Until one is taken, the keep-outs are those the retry had: its line stands.
+        let l = if taken.is_empty() {
+            Some(line)
+        } else {
+            refine_among(&coarse[i], &keep_out(&taken, None))
+        };
+        if let Some(l) = l
             && !lines
                 .iter()
                 .chain(taken.iter().map(|(_, t)| t))
